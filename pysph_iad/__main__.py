@@ -13,7 +13,8 @@ python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT] [
 python -m pysph_iad plot SNAPSHOT [--output DIR]
 python -m pysph_iad keys            (every namelist key, as a markdown table)
 python -m pysph_iad compare RUN_DIR [RUN_DIR ...] [--output FILE.png]
-python -m pysph_iad thermal-wave-study [--quick] [--nside N] [--nb NB ...] --output DIR"""
+python -m pysph_iad thermal-wave-study [--quick] [--nside N] [--nb NB ...] --output DIR
+python -m pysph_iad polytrope-study [--quick] [--particles N] [--reuse] --output DIR"""
 
 
 def _run_parser() -> argparse.ArgumentParser:
@@ -52,6 +53,9 @@ def main(argv: list[str] | None = None) -> int:
         if argv and argv[0] == "thermal-wave-study":
             from .thermal_wave_study import main as study_main
             return study_main(argv[1:])
+        if argv and argv[0] == "polytrope-study":
+            from .polytrope_study import main as polytrope_main
+            return polytrope_main(argv[1:])
         if argv and argv[0] == "keys":
             from .config import keys_markdown
             print(keys_markdown())

@@ -120,9 +120,18 @@ class ViscosityConfig:
 @dataclass(frozen=True, kw_only=True)
 class EosConfig:
     """Equation of state."""
-    kind: str = param("ideal", doc="Equation of state: 'ideal' gas, P = (gamma - 1) rho u.",
-                      choices=("ideal",))
+    kind: str = param("ideal", choices=("ideal", "polytrope"),
+                      doc="Equation of state: 'ideal' gas, P = (gamma - 1) rho u (u evolves); "
+                      "'polytrope', P = K rho^gamma with K = k_polytrope (barotropic: u = P/((gamma - 1) rho) follows "
+                      "rho, and viscous heating is not kept).")
     gamma: float = param(5.0 / 3.0, doc="Adiabatic index.", min=1, min_exclusive=True)
+    k_polytrope: float = param(0.0, doc="Polytropic constant K of kind = 'polytrope' (unused by 'ideal').",
+                     units="P / rho^gamma", min=0)
+
+    def cross_check(self) -> list[tuple[str, str]]:
+        if self.kind == "polytrope" and not self.k_polytrope > 0:
+            return [("k_polytrope", "must be > 0 when kind = 'polytrope' (the pressure is K rho^gamma)")]
+        return []
 
 
 @dataclass(frozen=True, kw_only=True)

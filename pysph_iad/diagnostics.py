@@ -26,22 +26,37 @@ def conserved(state: ParticleState) -> dict[str, float]:
             "com_x": com[0], "com_y": com[1], "com_z": com[2]}
 
 
-class DiagnosticsFile:
-    """CSV time series, one row per step; on restart, rows after the restart step are dropped
-    so the file reads as one uninterrupted run."""
+class SeriesFile:
+    """A CSV time series with a fixed header, one row per step (``step`` is the first column);
+    on restart, rows after the restart step are dropped so the file reads as one
+    uninterrupted run."""
 
-    def __init__(self, path: Path, restart_step: int | None = None) -> None:
-        self.path = path
-        if restart_step is not None and path.exists():
-            with path.open(newline="") as fh:
+    def __init__(self, path: Path, columns: tuple[str, ...], restart_step: int | None = None) -> None:
+        if columns[0] != "step":
+            raise ValueError("the first column of a series file must be 'step'")
+        self.path = Path(path)
+        self.columns = tuple(columns)
+        if restart_step is not None and self.path.exists():
+            with self.path.open(newline="") as fh:
                 rows = [r for r in csv.DictReader(fh) if int(r["step"]) <= restart_step]
-            with path.open("w", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=COLUMNS)
+            with self.path.open("w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=self.columns, extrasaction="ignore")
                 w.writeheader()
                 w.writerows(rows)
         else:
-            with path.open("w", newline="") as fh:
-                csv.writer(fh).writerow(COLUMNS)
+            with self.path.open("w", newline="") as fh:
+                csv.writer(fh).writerow(self.columns)
+
+    def write_row(self, row: dict[str, object]) -> None:
+        with self.path.open("a", newline="") as fh:
+            csv.writer(fh).writerow([_fmt(row[c]) for c in self.columns])
+
+
+class DiagnosticsFile(SeriesFile):
+    """diagnostics.csv: the conserved quantities and health figures of every step."""
+
+    def __init__(self, path: Path, restart_step: int | None = None) -> None:
+        super().__init__(path, COLUMNS, restart_step)
 
     def append(self, state: ParticleState, dt: float, criterion: str, n_fallback: int, wall: float) -> dict[str, float]:
         row: dict[str, object] = {"step": state.step, "time": state.time, "dt": dt, "dt_criterion": criterion}
@@ -49,9 +64,24 @@ class DiagnosticsFile:
         nn = state.nneigh
         row.update(nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()), nneigh_max=int(nn.max()),
                    iad_fallback=n_fallback, wall=wall)
-        with self.path.open("a", newline="") as fh:
-            csv.writer(fh).writerow([_fmt(row[c]) for c in COLUMNS])
+        self.write_row(row)
         return row  # type: ignore[return-value]
+
+
+def read_series(path: Path) -> dict[str, np.ndarray]:
+    """A series file's columns as float arrays (text columns as string arrays)."""
+    with Path(path).open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+        names = reader.fieldnames or []
+    out: dict[str, np.ndarray] = {}
+    for c in names:
+        vals = [r[c] for r in rows]
+        try:
+            out[c] = np.array(vals, dtype=float)
+        except ValueError:
+            out[c] = np.array(vals)
+    return out
 
 
 def _fmt(v: object) -> str:

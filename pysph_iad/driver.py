@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import Config, config_to_namelist_text
-from .diagnostics import DiagnosticsFile
+from .diagnostics import DiagnosticsFile, SeriesFile
 from .errors import PysphError, RuntimeFailure
 from .hydro import Domain, HydroParams, HydroSolver, set_threads
 from .integrator import kdk_step, unphysical
@@ -21,7 +21,8 @@ from .state import ParticleState
 
 
 def scene_module(name: str):
-    """pysph_iad.scenes.<name>: setup(cfg) -> ParticleState, optional report(cfg, state, dir)."""
+    """pysph_iad.scenes.<name>: setup(cfg, outdir) -> ParticleState, optional report(cfg, state,
+    outdir) and monitor (see SceneMonitor)."""
     return importlib.import_module(f"pysph_iad.scenes.{name}")
 
 
@@ -32,13 +33,36 @@ def make_solver(cfg: Config) -> HydroSolver:
     params = HydroParams(
         scheme=cfg.sph.scheme, nb=cfg.sph.nb, h_tol=cfg.sph.h_tol, beta0=cfg.sph.beta0,
         iad_cond_min=cfg.sph.iad_cond_min, alpha=cfg.viscosity.alpha, beta=cfg.viscosity.beta,
-        eos=cfg.eos.kind, eos_params=(cfg.eos.gamma, 0.0, 0.0, 0.0), courant=cfg.timestep.courant,
+        eos=cfg.eos.kind, eos_params=(cfg.eos.gamma, cfg.eos.k_polytrope, 0.0, 0.0), courant=cfg.timestep.courant,
         force=cfg.timestep.force, energy=cfg.timestep.energy,
         conduction=cfg.conduction.enabled, kappa=cfg.conduction.kappa, c_v=cfg.conduction.c_v,
         conduction_courant=cfg.conduction.courant, evolve=cfg.run.evolve,
         gravity=cfg.gravity.enabled, grav_G=cfg.gravity.gconst, grav_theta=cfg.gravity.theta,
         grav_quadrupole=cfg.gravity.quadrupole, grav_correction=cfg.gravity.correction)
     return HydroSolver(kernel, domain, params)
+
+
+class SceneMonitor:
+    """The scene's own per-step series (``scene_diagnostics.csv``), for scenes whose module
+    defines ``monitor_columns`` (a tuple of names) and ``monitor(cfg, state) -> dict``; a
+    no-op for the others."""
+
+    def __init__(self, cfg: Config, series: SeriesFile | None, fn) -> None:
+        self.cfg, self.series, self.fn = cfg, series, fn
+
+    @classmethod
+    def open(cls, cfg: Config, outdir: Path, restart_step: int | None = None) -> "SceneMonitor":
+        mod = scene_module(cfg.run.scene)
+        if not hasattr(mod, "monitor"):
+            return cls(cfg, None, None)
+        cols = ("step", "time") + tuple(mod.monitor_columns)
+        return cls(cfg, SeriesFile(outdir / "scene_diagnostics.csv", cols, restart_step), mod.monitor)
+
+    def append(self, state: ParticleState) -> None:
+        if self.series is not None:
+            row = {"step": state.step, "time": state.time}
+            row.update(self.fn(self.cfg, state))
+            self.series.write_row(row)
 
 
 @dataclass
@@ -88,12 +112,14 @@ class Run:
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
             self.outdir.mkdir(parents=True, exist_ok=True)
             diag = DiagnosticsFile(self.outdir / "diagnostics.csv", restart_step=state.step)
+            monitor = SceneMonitor.open(cfg, self.outdir, restart_step=state.step)
             self.log(f"restarting from {restart} at step {state.step}, t = {state.time:.6g}")
         else:
-            state = scene_module(cfg.run.scene).setup(cfg)
+            state = scene_module(cfg.run.scene).setup(cfg, self.outdir)
             snap_index = 0
             self.outdir.mkdir(parents=True, exist_ok=True)
             diag = DiagnosticsFile(self.outdir / "diagnostics.csv")
+            monitor = SceneMonitor.open(cfg, self.outdir)
         if 2.0 * state.h.max() >= 0.5 * np.min([self.solver.domain.boxsize[k] for k in range(cfg.domain.ndim)
                                                 if self.solver.domain.periodic[k]] or [np.inf]):
             raise RuntimeFailure("the initial smoothing length is too large for the periodic box "
@@ -104,6 +130,7 @@ class Run:
             state.dt = report.dt
             self.criterion = report.dt_criterion
             diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0)
+            monitor.append(state)
             self.write(state, snap_index)
             snap_index += 1
         dt_snap = cfg.dt_snap
@@ -141,6 +168,7 @@ class Run:
             self.criterion = report.dt_criterion
             wall = time.perf_counter() - t_wall0
             diag.append(state, dt, why, report.n_fallback, wall)
+            monitor.append(state)
             if state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12):
                 self.write(state, snap_index)
                 snap_index += 1

@@ -162,6 +162,12 @@ class HydroSolver:
         self.kappa = np.full(n, float(self.params.kappa))
         self.c_v = np.full(n, float(self.params.c_v))
 
+    @property
+    def barotropic(self) -> bool:
+        """Whether the EOS fixes u from rho (P = K rho^gamma): then du/dt is not integrated and
+        the energy dissipated by the artificial viscosity leaves the books."""
+        return self.params.eos == "polytrope"
+
     # --- the phases, each usable alone (tests and benchmarks call them) -----------------
     def build_tree(self, state: ParticleState, carry: tuple[np.ndarray, ...] = ()) -> tuple[np.ndarray, ...]:
         """Tree over the particles; reorders the state (and `carry`) into tree order."""
@@ -310,6 +316,8 @@ class HydroSolver:
             self.mumax[:] = 0.0
         else:
             self.forces(state)
+            if self.barotropic:
+                state.dudt[:] = 0.0   # u is a function of rho: the EOS has set it
         t["forces"] = time.perf_counter() - t0
         if self.gravity is not None and self.params.evolve != "energy_only":
             t0 = time.perf_counter()

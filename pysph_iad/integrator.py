@@ -37,7 +37,8 @@ def kdk_step(state: ParticleState, solver: HydroSolver, dt: float) -> tuple[Part
     )
     report, (vhalf, uhalf) = solver.compute(new, (vhalf, uhalf))
     new.vel = vhalf if frozen else vhalf + (0.5 * dt) * new.acc
-    new.u = uhalf + (0.5 * dt) * new.dudt
+    if not solver.barotropic:     # (a barotropic EOS has set u from the new rho)
+        new.u = uhalf + (0.5 * dt) * new.dudt
     bad = unphysical(new)
     if bad:  # the final kick comes after the force evaluation's own checks
         raise RuntimeFailure(f"{bad}; the time step may be too long")

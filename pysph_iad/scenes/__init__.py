@@ -54,3 +54,4 @@ def scene_params_class(name: str) -> type:
 # Last, so the functions above exist when the params modules call back into this package.
 from pysph_iad.scenes import sedov_params  # noqa: E402,F401
 from pysph_iad.scenes import thermal_wave_params  # noqa: E402,F401
+from pysph_iad.scenes import polytrope_params  # noqa: E402,F401

@@ -19,7 +19,7 @@ from ..sedov_exact import SedovSolution
 from ..state import ParticleState
 
 
-def setup(cfg: Config) -> ParticleState:
+def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     p = cfg.scene
     ndim = cfg.domain.ndim
     lo = np.array(cfg.domain.box_lo, dtype=float)

@@ -105,7 +105,7 @@ def uniform_density_masses(cfg: Config, pos: np.ndarray, mass: np.ndarray,
     return state.mass[back], state.h[back], state.rho[back]
 
 
-def setup(cfg: Config) -> ParticleState:
+def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     p = cfg.scene
     ndim = cfg.domain.ndim
     if ndim != 3:

@@ -1,0 +1,226 @@
+"""A self-gravitating polytrope in equilibrium (the paper's section 3.2, Table 2, Figs. 7-9).
+
+Set-up: a Lane-Emden star of index n, mass M and radius R (:mod:`pysph_iad.lane_emden`,
+with the run's G), N equal-mass particles placed by its density profile (random radial
+sampling as in the paper, or a stretched lattice; :mod:`pysph_iad.stellar_setup`), each given
+the model's u = P/((gamma - 1) rho) at its radius, then relaxed non-radially
+(:func:`pysph_iad.relaxation.relax` with the run's own SPH scheme and gravity: the particles
+move only on their spheres, damped, until the rms tangential force falls below relax_tol of
+the pressure-force scale). The relaxed star is written to ``relaxed_star.hdf5`` in the output
+folder; ``&polytrope relaxed_star = '<that file>'`` starts a later run (or another scene)
+from it without placing and relaxing again. The free evolution then starts from rest.
+
+Measurement (``monitor`` every step, ``measure``/``report`` at the end), like for like:
+
+* central density: the mean SPH density of the ``n_centre`` particles nearest the centre of
+  mass, against the model's mean density over the same innermost mass (the particles' mass
+  coordinates (i - 1/2)/N, i = 1..n_centre) -- so the averaging itself adds no bias;
+* surface radius: the mean distance from the centre of mass of the outermost
+  ``surface_fraction`` of the particles, against the model's mean radius over the same
+  outermost mass coordinates;
+* E_kin/E_int, and |E - E_0|/|E_0| with E = E_kin + E_int + E_pot and E_0 that of the first
+  evaluation of the free evolution (the run's diagnostics.csv).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Config
+from ..diagnostics import conserved, read_diagnostics
+from ..errors import ConfigError
+from ..lane_emden import MSUN_CGS, Polytrope
+from ..relaxation import relax
+from ..snapshot import read_snapshot, write_snapshot
+from ..state import ParticleState
+from ..stellar_setup import random_sampling, stretched_grid, to_state
+
+RELAXED_NAME = "relaxed_star.hdf5"
+monitor_columns = ("rho_c", "rho_c_model", "r_s", "r_s_model", "e_kin", "e_int", "e_pot")
+
+
+def model(cfg: Config) -> Polytrope:
+    p = cfg.scene
+    return Polytrope(p.index, p.mass * MSUN_CGS, p.radius, G=cfg.gravity.gconst)
+
+
+def _check(cfg: Config) -> None:
+    """The other groups a star needs (checked before any work)."""
+    path = str(cfg.path or "<namelist>")
+    if cfg.domain.ndim != 3:
+        raise ConfigError(path, "domain", "ndim", "the polytrope scene is 3D: set ndim = 3")
+    if any(cfg.domain.periodic):
+        raise ConfigError(path, "domain", "periodic", "a star needs an open box: set "
+                          "periodic = .false., .false., .false.")
+    if not cfg.gravity.enabled:
+        raise ConfigError(path, "gravity", "enabled", "a star is held together by self-gravity: "
+                          "set enabled = .true.")
+    if cfg.eos.kind == "polytrope":
+        k_model = model(cfg).K
+        if abs(cfg.eos.k_polytrope / k_model - 1.0) > 1e-3:
+            raise ConfigError(path, "eos", "k_polytrope", f"{cfg.eos.k_polytrope:.6g} is not the star's polytropic "
+                              f"constant {k_model:.6g} (with kind = 'polytrope' it must be, for "
+                              "the star to be in equilibrium)")
+
+
+def centre_of_mass(state: ParticleState) -> np.ndarray:
+    return (state.mass[:, None] * state.pos).sum(axis=0) / state.mass.sum()
+
+
+# ------------------------------------------------------------------ set-up
+def place(cfg: Config, star: Polytrope) -> ParticleState:
+    """The unrelaxed particles, at rest, with the model's u at their radii."""
+    p = cfg.scene
+    if p.placement == "random":
+        s = random_sampling(star, p.particles, seed=p.seed, nb=cfg.sph.nb)
+    else:
+        s = stretched_grid(star, p.particles, nb=cfg.sph.nb, rotation_seed=p.seed)
+    u = star.specific_internal_energy(s.r, cfg.eos.gamma)
+    state = to_state(s, u)
+    state.ids = state.ids + 1
+    return state
+
+
+def _solver_accelerations(solver):
+    """accelerations(state) for :func:`relax`: the solver reorders particles into tree order,
+    so it works on a copy and the results are mapped back by particle id (ids 1..N)."""
+    def acc(st: ParticleState) -> np.ndarray:
+        tmp = dataclasses.replace(st, **{f.name: getattr(st, f.name).copy()
+                                         for f in dataclasses.fields(st)
+                                         if isinstance(getattr(st, f.name), np.ndarray)})
+        solver.compute(tmp)
+        where = tmp.ids - 1
+        out = np.empty_like(tmp.acc)
+        out[where] = tmp.acc
+        for name in ("h", "rho", "cs", "pressure", "omega", "phi", "nneigh", "iad_fallback"):
+            getattr(st, name)[where] = getattr(tmp, name)
+        return out
+    return acc
+
+
+def relax_star(cfg: Config, state: ParticleState, log=print) -> ParticleState:
+    """Non-radial damped relaxation with the run's SPH scheme and gravity (u held)."""
+    from ..driver import make_solver
+
+    p = cfg.scene
+    solver = make_solver(cfg)
+    res = relax(state, _solver_accelerations(solver), mode="tangential",
+                centre=centre_of_mass(state), tol=p.relax_tol, max_steps=p.relax_max_steps,
+                courant=cfg.timestep.courant)
+    how = "reached" if res.converged else "did NOT reach"
+    log(f"polytrope: non-radial relaxation {how} relax_tol = {p.relax_tol:g} in {res.steps} "
+        f"steps (rms tangential force / pressure scale {res.history[0]:.3g} -> {res.residual:.3g})")
+    st = res.state
+    st.vel[:] = 0.0
+    st.acc[:] = 0.0
+    st.forces_valid = False
+    st.time, st.step, st.dt = 0.0, 0, 0.0
+    return st
+
+
+def star_meta(cfg: Config) -> dict[str, object]:
+    p = cfg.scene
+    return {"PolytropeIndex": float(p.index), "StarMass_Msun": float(p.mass),
+            "StarRadius_cm": float(p.radius), "Gamma": float(cfg.eos.gamma),
+            "RelaxedWith": cfg.sph.scheme}
+
+
+def load_relaxed(cfg: Config) -> ParticleState:
+    """The star of a relaxed_star snapshot, checked against the namelist's star."""
+    p = cfg.scene
+    state, meta = read_snapshot(p.relaxed_star)
+    path = str(cfg.path or "<namelist>")
+    got = meta.meta
+    for key, want in (("PolytropeIndex", p.index), ("StarMass_Msun", p.mass),
+                      ("StarRadius_cm", p.radius)):
+        have = got.get(key)
+        if have is None or abs(float(have) - want) > 1e-9 * abs(want):
+            raise ConfigError(path, "polytrope", "relaxed_star",
+                              f"{p.relaxed_star} holds a star with {key} = {have!r}, not {want!r}")
+    state.vel[:] = 0.0
+    state.time, state.step, state.dt, state.forces_valid = 0.0, 0, 0.0, False
+    return state
+
+
+def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
+    """The star at rest; a new one is also written to ``outdir``/relaxed_star.hdf5 (default:
+    the namelist's output folder)."""
+    _check(cfg)
+    if cfg.scene.relaxed_star:
+        return load_relaxed(cfg)
+    star = model(cfg)
+    state = place(cfg, star)
+    if cfg.scene.relax == "tangential":
+        state = relax_star(cfg, state)
+    out = Path(outdir) if outdir is not None else cfg.output_dir
+    out.mkdir(parents=True, exist_ok=True)
+    d = cfg.domain
+    write_snapshot(out / RELAXED_NAME, state, ndim=3, box_lo=d.box_lo, box_hi=d.box_hi,
+                   periodic=d.periodic, namelist_text=cfg.text or "", meta=star_meta(cfg))
+    return state
+
+
+# ------------------------------------------------------------------ measurement
+def _model_references(cfg: Config, star: Polytrope, n: int) -> tuple[float, float, int, int]:
+    """Model mean density over the innermost n_centre mass coordinates and mean radius over
+    the outermost surface_fraction ones: (rho_ref, r_ref, k_centre, k_surface)."""
+    p = cfg.scene
+    k_c = min(p.n_centre, n)
+    k_s = max(1, int(round(p.surface_fraction * n)))
+    q_c = (np.arange(k_c) + 0.5) / n
+    q_s = (np.arange(n - k_s, n) + 0.5) / n
+    rho_ref = float(np.mean(star.density(star.radius_of_mass(q_c * star.mass))))
+    r_ref = float(np.mean(star.radius_of_mass(q_s * star.mass)))
+    return rho_ref, r_ref, k_c, k_s
+
+
+_REF_CACHE: dict[tuple, tuple[float, float, int, int]] = {}
+
+
+def references(cfg: Config, n: int) -> tuple[float, float, int, int]:
+    p = cfg.scene
+    key = (p.index, p.mass, p.radius, cfg.gravity.gconst, p.n_centre, p.surface_fraction, n)
+    if key not in _REF_CACHE:
+        _REF_CACHE[key] = _model_references(cfg, model(cfg), n)
+    return _REF_CACHE[key]
+
+
+def monitor(cfg: Config, state: ParticleState) -> dict[str, float]:
+    rho_ref, r_ref, k_c, k_s = references(cfg, state.n)
+    r = np.linalg.norm(state.pos - centre_of_mass(state), axis=1)
+    inner = np.argpartition(r, k_c - 1)[:k_c]
+    outer = np.argpartition(r, state.n - k_s)[state.n - k_s:]
+    e = conserved(state)
+    return {"rho_c": float(np.mean(state.rho[inner])), "rho_c_model": rho_ref,
+            "r_s": float(np.mean(r[outer])), "r_s_model": r_ref,
+            "e_kin": e["e_kin"], "e_int": e["e_int"], "e_pot": e["e_pot"]}
+
+
+def measure(cfg: Config, state: ParticleState, e0: float | None = None) -> dict[str, float]:
+    """Table 2's columns for the state (``e0``: the total energy at the start)."""
+    m = monitor(cfg, state)
+    e_tot = m["e_kin"] + m["e_int"] + m["e_pot"]
+    out = {"time": float(state.time), "n": state.n,
+           "drho_c": m["rho_c"] / m["rho_c_model"] - 1.0,
+           "dr_s": m["r_s"] / m["r_s_model"] - 1.0,
+           "ekin_eint": m["e_kin"] / m["e_int"], "e_tot": e_tot}
+    out.update(m)
+    out["de_e0"] = abs(e_tot - e0) / abs(e0) if e0 else math.nan
+    return out
+
+
+def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
+    """Written at the end of a run: Table 2's row (polytrope_report.json)."""
+    diag = read_diagnostics(Path(outdir) / "diagnostics.csv")
+    res: dict = measure(cfg, state, float(diag["e_tot"][0]))
+    res.update(scheme=cfg.sph.scheme, index=cfg.scene.index, mass=cfg.scene.mass,
+               radius=cfg.scene.radius, rho_c_analytic=model(cfg).rho_c)
+    (Path(outdir) / "polytrope_report.json").write_text(json.dumps(res, indent=2) + "\n")
+    print(f"polytrope n = {cfg.scene.index:g} at t = {res['time']:.4g} s ({cfg.sph.scheme}, "
+          f"N = {state.n}): drho_c/rho_c = {res['drho_c']:+.3g}, dR_s/R_s = {res['dr_s']:+.3g}, "
+          f"E_kin/E_int = {res['ekin_eint']:.2g}, |dE|/E0 = {res['de_e0']:.2g}")
+    return res

@@ -1,0 +1,175 @@
+"""The polytrope scene (the paper's section 3.2): the model star's hydrostatic balance as the
+SPH + octree forces see it, the non-radial relaxation, the relaxed-star snapshot as a one-key
+input, a short free evolution (energy, momentum, boundness), a bit-exact restart of a
+self-gravitating run, the barotropic EOS, and the Table 2 command end to end."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pysph_iad.config import config_from_text, load_config
+from pysph_iad.diagnostics import conserved, read_diagnostics, read_series
+from pysph_iad.driver import make_solver, run
+from pysph_iad.errors import ConfigError
+from pysph_iad.integrator import kdk_step
+from pysph_iad.scenes import polytrope as pt
+from pysph_iad.snapshot import read_snapshot
+
+ROOT = Path(__file__).resolve().parents[1]
+N15 = ROOT / "inputs" / "polytrope_n1.5.nml"
+N25 = ROOT / "inputs" / "polytrope_n2.5.nml"
+
+
+def small(path: Path = N15, **scene) -> "pt.Config":
+    over = {"particles": 1000} | scene
+    return load_config(path, {"polytrope": over, "output": {"plots": False, "progress_every": 10000}})
+
+
+def radial_acceleration_vs_gravity(cfg) -> tuple[float, float]:
+    """(mean, rms) over the inner 70% in radius of a_r / g_model(r), for the unrelaxed star."""
+    star = pt.model(cfg)
+    st = pt.place(cfg, star)
+    make_solver(cfg).compute(st)
+    r = np.linalg.norm(st.pos, axis=1)
+    inner = (r > 0) & (r < 0.7 * star.radius)
+    ratio = np.einsum("ij,ij->i", st.acc, st.pos)[inner] / r[inner] / star.gravity(r[inner])
+    return float(np.mean(ratio)), float(np.sqrt(np.mean(ratio**2)))
+
+
+@pytest.mark.parametrize("path", [N15, N25])
+def test_model_star_is_in_hydrostatic_balance(path: Path) -> None:
+    # Stretched lattice: near noise-free, so the SPH pressure force (u from the Lane-Emden
+    # model) must cancel the octree gravity: measured mean residual 3% (n = 1.5), 5% (2.5) of g
+    cfg = small(path, placement="stretched", particles=2000, relax="none")
+    mean, rms = radial_acceleration_vs_gravity(cfg)
+    assert abs(mean) < 0.08 and rms < 0.35
+    # random sampling (the paper's start) is far noisier: what the relaxation is for
+    mean_r, rms_r = radial_acceleration_vs_gravity(small(path, particles=2000, relax="none"))
+    assert rms_r > 5 * rms
+
+
+def test_measurement_of_a_stretched_star_is_close_to_the_model() -> None:
+    cfg = small(placement="stretched", particles=2000, relax="none")
+    st = pt.place(cfg, pt.model(cfg))
+    make_solver(cfg).compute(st)
+    m = pt.measure(cfg, st)
+    assert abs(m["drho_c"]) < 0.04 and abs(m["dr_s"]) < 0.03   # measured -0.020, -0.017
+    # the reference is the model averaged like the particles: below rho_c (the innermost 1%
+    # of the mass, at N = 2000), by less than 5%
+    assert 0.95 * pt.model(cfg).rho_c < m["rho_c_model"] < pt.model(cfg).rho_c
+
+
+def test_relaxation_keeps_radii_and_writes_a_loadable_star(tmp_path: Path) -> None:
+    cfg = small(relax_max_steps=60)
+    before = pt.place(cfg, pt.model(cfg))
+    state = pt.setup(cfg, tmp_path)
+    r0 = np.linalg.norm(before.pos - pt.centre_of_mass(before), axis=1)
+    r1 = np.linalg.norm(state.pos - pt.centre_of_mass(before), axis=1)
+    assert np.max(np.abs(r1 - r0)) < 1e-9 * cfg.scene.radius     # non-radial: radii exact
+    assert np.max(np.abs(state.pos - before.pos)) > 1e-3 * cfg.scene.radius  # but it moved
+    assert not state.vel.any()
+    snap = tmp_path / pt.RELAXED_NAME
+    loaded, meta = read_snapshot(snap)
+    assert meta.meta["PolytropeIndex"] == 1.5 and meta.meta["RelaxedWith"] == "iad0"
+    # one namelist key starts another run from it, skipping placement and relaxation
+    cfg2 = small(relaxed_star=str(snap))
+    again = pt.setup(cfg2, tmp_path / "other")
+    assert np.array_equal(again.pos, state.pos) and np.array_equal(again.u, state.u)
+    assert not (tmp_path / "other").exists()
+    # ...but refuses a star that is not the namelist's
+    with pytest.raises(ConfigError, match=r"&polytrope relaxed_star: .* StarMass_Msun"):
+        pt.setup(small(relaxed_star=str(snap), mass=0.7))
+
+
+def test_relaxation_lowers_the_tangential_force() -> None:
+    cfg = small()
+    st = pt.place(cfg, pt.model(cfg))
+    res = pt.relax(st, pt._solver_accelerations(make_solver(cfg)), mode="tangential",
+                   tol=0.02, max_steps=200)
+    assert res.converged and res.history[-1] < 0.1 * res.history[0]
+
+
+def test_star_needs_gravity_an_open_box_and_its_own_K() -> None:
+    text = N15.read_text()
+    with pytest.raises(ConfigError, match=r"&gravity enabled: a star is held together"):
+        pt.setup(config_from_text(text.replace("enabled = .true.", "enabled = .false."), "s.nml"))
+    bad_k = text.replace("kind = 'ideal'", "kind = 'polytrope', k_polytrope = 1e12")
+    with pytest.raises(ConfigError, match=r"&eos k_polytrope: 1e\+12 is not the star's polytropic constant"):
+        pt.setup(config_from_text(bad_k, "s.nml"))
+    with pytest.raises(ConfigError, match=r"&eos k_polytrope: must be > 0 when kind = 'polytrope'"):
+        config_from_text(text.replace("kind = 'ideal'", "kind = 'polytrope'"), "s.nml")
+
+
+def test_free_evolution_conserves_energy_and_stays_bound(tmp_path: Path) -> None:
+    cfg = load_config(N15, {"polytrope": {"particles": 1500},
+                            "run": {"t_end": 2.0},
+                            "output": {"plots": False, "dt_snap": 1.0, "progress_every": 10000}})
+    res = run(cfg, output_dir=tmp_path, quiet=True)
+    d = read_diagnostics(tmp_path / "diagnostics.csv")
+    e0 = d["e_tot"][0]
+    assert e0 < 0                                            # bound
+    assert np.max(np.abs(d["e_tot"] - e0)) / abs(e0) < 1e-3   # over ~0.3 periods
+    c = conserved(res.state)
+    p_scale = np.sum(res.state.mass * np.linalg.norm(res.state.vel, axis=1))
+    assert np.abs([c["px"], c["py"], c["pz"]]).max() < 1e-3 * p_scale
+    s = read_series(tmp_path / "scene_diagnostics.csv")
+    assert s["step"].size == d["step"].size
+    rep = json.loads((tmp_path / "polytrope_report.json").read_text())
+    assert rep["de_e0"] < 1e-3 and abs(rep["dr_s"]) < 0.15 and abs(rep["drho_c"]) < 0.3
+    assert (tmp_path / pt.RELAXED_NAME).is_file()
+
+
+def test_self_gravitating_run_restarts_bit_exactly(tmp_path: Path) -> None:
+    over = {"polytrope": {"particles": 600, "relax_max_steps": 10}, "run": {"t_end": 1e3},
+            "output": {"plots": False, "dt_snap": 1e3, "progress_every": 10000}}
+    cfg = load_config(N15, over)
+    full = run(cfg, output_dir=tmp_path / "full", quiet=True, threads=2, max_steps=8)
+    first = run(cfg, output_dir=tmp_path / "part", quiet=True, threads=2, max_steps=4)
+    again = run(cfg, output_dir=tmp_path / "part", quiet=True, threads=2, max_steps=4,
+                restart=first.snapshots[-1])
+    a, b = full.state, again.state
+    assert a.step == b.step == 8
+    for name in ("pos", "vel", "u", "h", "rho", "acc", "phi"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    sa = read_series(tmp_path / "full" / "scene_diagnostics.csv")
+    sb = read_series(tmp_path / "part" / "scene_diagnostics.csv")
+    assert np.array_equal(sa["step"], sb["step"]) and np.array_equal(sa["rho_c"], sb["rho_c"])
+
+
+def test_barotropic_eos_keeps_u_on_the_adiabat() -> None:
+    cfg0 = small(particles=800, relax="none")
+    k = pt.model(cfg0).K
+    cfg = load_config(N15, {"polytrope": {"particles": 800, "relax": "none"},
+                            "eos": {"kind": "polytrope", "k_polytrope": k}, "output": {"plots": False}})
+    st = pt.place(cfg, pt.model(cfg))
+    solver = make_solver(cfg)
+    rep, _ = solver.compute(st)
+    gam = cfg.eos.gamma
+    for _ in range(3):
+        st, rep = kdk_step(st, solver, rep.dt)
+    np.testing.assert_allclose(st.pressure, k * st.rho**gam, rtol=1e-12)
+    np.testing.assert_allclose(st.u, k * st.rho ** (gam - 1) / (gam - 1), rtol=1e-12)
+    assert not st.dudt.any()
+
+
+def test_study_writes_table2_and_figures(tmp_path: Path) -> None:
+    from pysph_iad.polytrope_study import study
+
+    out = study(tmp_path, stars=(1.5,), schemes=("iad0", "std", "iad0_vector"), particles=400,
+                quick=True, fraction=0.01, log=lambda *_: None)
+    names = {p.name for p in out["files"]}
+    assert {"polytrope_table2.md", "polytrope_table2.csv", "polytrope_fig7.png",
+            "polytrope_fig8.png", "polytrope_fig9.png"} <= names
+    md = (tmp_path / "polytrope_table2.md").read_text()
+    for model in ("E1", "E2", "E3"):
+        assert f"| {model} |" in md
+    assert "| 1e-03 |" in md                     # the paper's E1 central-density error beside
+    rows = json.loads((tmp_path / "polytrope_table2.json").read_text())
+    assert all(np.isfinite(r["drho_c"]) and r["de_e0"] < 1e-2 for r in rows)
+    # --reuse: nothing re-run, same table
+    again = study(tmp_path, stars=(1.5,), schemes=("iad0",), particles=400, quick=True,
+                  reuse=True, fraction=0.01, log=lambda *_: None)
+    assert again["results"][0]["reused"]
