@@ -14,7 +14,8 @@ placed and relaxed with the scheme that then evolves it, as in the paper), then 
 
 How each column is measured is in :mod:`pysph_iad.scenes.polytrope` (like-for-like averages
 over the particles nearest the centre and the surface). ``--reuse`` keeps the runs that have
-already finished (a report present) and only runs the missing ones.
+already finished (a report present and the last snapshot at t_end), measures them again from
+their files, and only runs the missing ones.
 """
 from __future__ import annotations
 
@@ -33,6 +34,8 @@ from .config import Config, load_config
 from .diagnostics import read_series
 from .driver import run
 from .errors import PysphError
+from .scenes import polytrope as polytrope_scene
+from .snapshot import latest_snapshot, read_snapshot
 
 INPUTS = Path(__file__).resolve().parents[1] / "inputs"
 NAMELISTS = {1.5: "polytrope_n1.5.nml", 2.5: "polytrope_n2.5.nml"}
@@ -79,10 +82,16 @@ def run_case(index: float, scheme: str, outdir: Path, particles: int | None = No
              quick: bool = False, threads: int | None = None, reuse: bool = False,
              fraction: float | None = None) -> dict:
     d = case_dir(outdir, index, scheme)
-    rep = d / "polytrope_report.json"
-    if reuse and rep.is_file():
-        return json.loads(rep.read_text()) | {"wall_s": float("nan"), "reused": True}
     cfg = case_config(index, scheme, particles, quick, fraction)
+    if reuse and (d / "polytrope_report.json").is_file():
+        # measured again from the stored run (its last snapshot and series), so that the table
+        # follows the current measurement code
+        last = latest_snapshot(d)
+        state = read_snapshot(last)[0] if last is not None else None
+        if state is not None and state.time >= cfg.run.t_end * (1 - 1e-9):
+            with contextlib.redirect_stdout(io.StringIO()):
+                rep = polytrope_scene.report(cfg, state, d)
+            return dict(rep) | {"wall_s": float("nan"), "reused": True}
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(io.StringIO()):  # the scene's report line: ours is below
         res = run(cfg, output_dir=d, threads=threads, quiet=True)
@@ -92,6 +101,7 @@ def run_case(index: float, scheme: str, outdir: Path, particles: int | None = No
 
 
 _COLUMNS = ("model", "scheme", "index", "n", "time", "drho_c", "dr_s", "ekin_eint", "de_e0",
+            "drho_c_tail", "dr_s_tail",
             "paper_drho_c", "paper_dr_s", "paper_ekin_eint", "paper_de_e0")
 
 
@@ -103,6 +113,7 @@ def table_rows(results: list[dict]) -> list[dict]:
         rows.append({"model": model, "scheme": r["scheme"], "index": r["index"], "n": r["n"],
                      "time": r["time"], "drho_c": r["drho_c"], "dr_s": r["dr_s"],
                      "ekin_eint": r["ekin_eint"], "de_e0": r["de_e0"],
+                     "drho_c_tail": r["drho_c_tail"], "dr_s_tail": r["dr_s_tail"],
                      "paper_drho_c": paper[0], "paper_dr_s": paper[1],
                      "paper_ekin_eint": paper[2], "paper_de_e0": paper[3]})
     return sorted(rows, key=lambda r: r["model"])
@@ -115,12 +126,13 @@ def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
         w = csv.DictWriter(fh, fieldnames=_COLUMNS)
         w.writeheader()
         w.writerows(rows)
-    lines = ["| model | scheme | n | N | t_end (s) | drho_c/rho_c | paper | dR_s/R_s | paper "
-             "| E_kin/E_int | paper | abs(dE)/E0 | paper |",
+    lines = ["| model | scheme | n | N | t_end (s) | drho_c/rho_c (last 10%) | paper "
+             "| dR_s/R_s (last 10%) | paper | E_kin/E_int | paper | abs(dE)/E0 | paper |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['model']} | {r['scheme']} | {r['index']:g} | {r['n']} | {r['time']:.3g} "
-                     f"| {r['drho_c']:+.3f} | {r['paper_drho_c']:.0e} | {r['dr_s']:+.3f} | "
+                     f"| {r['drho_c']:+.3f} ({r['drho_c_tail']:+.3f}) | {r['paper_drho_c']:.0e} "
+                     f"| {r['dr_s']:+.3f} ({r['dr_s_tail']:+.3f}) | "
                      f"{r['paper_dr_s']:.2g} | {r['ekin_eint']:.1e} | {r['paper_ekin_eint']:.0e} | "
                      f"{r['de_e0']:.1e} | {r['paper_de_e0']:.0e} |")
     md_path = Path(outdir) / "polytrope_table2.md"
@@ -130,7 +142,8 @@ def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
         "model's).\ndrho_c/rho_c: mean SPH density of the particles nearest the centre of mass "
         "against the model's mean over the same innermost mass; dR_s/R_s: mean radius of the "
         "outermost particles against the model's over the same outermost mass; E = E_kin + "
-        "E_int + E_pot, E0 at the start of the free evolution.\n\n" + "\n".join(lines) + "\n")
+        "E_int + E_pot, E0 at the start of the free evolution. In brackets: the means over the last "
+        "tenth of the run (the end values depend on the phase of the remaining oscillation).\n\n" + "\n".join(lines) + "\n")
     return md_path, csv_path
 
 

@@ -74,6 +74,8 @@ def test_relaxation_keeps_radii_and_writes_a_loadable_star(tmp_path: Path) -> No
     snap = tmp_path / pt.RELAXED_NAME
     loaded, meta = read_snapshot(snap)
     assert meta.meta["PolytropeIndex"] == 1.5 and meta.meta["RelaxedWith"] == "iad0"
+    assert 0 < meta.meta["RelaxSteps"] <= 60
+    assert meta.meta["RelaxResidual"] < meta.meta["RelaxResidualStart"]
     # one namelist key starts another run from it, skipping placement and relaxation
     cfg2 = small(relaxed_star=str(snap))
     again = pt.setup(cfg2, tmp_path / "other")

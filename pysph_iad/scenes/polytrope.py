@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config
-from ..diagnostics import conserved, read_diagnostics
+from ..diagnostics import conserved, read_diagnostics, read_series
 from ..errors import ConfigError
 from ..lane_emden import MSUN_CGS, Polytrope
 from ..relaxation import relax
@@ -102,8 +102,9 @@ def _solver_accelerations(solver):
     return acc
 
 
-def relax_star(cfg: Config, state: ParticleState, log=print) -> ParticleState:
-    """Non-radial damped relaxation with the run's SPH scheme and gravity (u held)."""
+def relax_star(cfg: Config, state: ParticleState, log=print) -> tuple[ParticleState, dict]:
+    """Non-radial damped relaxation with the run's SPH scheme and gravity (u held); returns
+    the relaxed star and what the relaxation did (for the snapshot's metadata)."""
     from ..driver import make_solver
 
     p = cfg.scene
@@ -119,7 +120,9 @@ def relax_star(cfg: Config, state: ParticleState, log=print) -> ParticleState:
     st.acc[:] = 0.0
     st.forces_valid = False
     st.time, st.step, st.dt = 0.0, 0, 0.0
-    return st
+    info = {"RelaxSteps": int(res.steps), "RelaxConverged": bool(res.converged),
+            "RelaxResidualStart": float(res.history[0]), "RelaxResidual": float(res.residual)}
+    return st, info
 
 
 def star_meta(cfg: Config) -> dict[str, object]:
@@ -154,13 +157,14 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
         return load_relaxed(cfg)
     star = model(cfg)
     state = place(cfg, star)
+    info: dict[str, object] = {"RelaxSteps": 0}
     if cfg.scene.relax == "tangential":
-        state = relax_star(cfg, state)
+        state, info = relax_star(cfg, state)
     out = Path(outdir) if outdir is not None else cfg.output_dir
     out.mkdir(parents=True, exist_ok=True)
     d = cfg.domain
     write_snapshot(out / RELAXED_NAME, state, ndim=3, box_lo=d.box_lo, box_hi=d.box_hi,
-                   periodic=d.periodic, namelist_text=cfg.text or "", meta=star_meta(cfg))
+                   periodic=d.periodic, namelist_text=cfg.text or "", meta=star_meta(cfg) | info)
     return state
 
 
@@ -217,6 +221,17 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
     """Written at the end of a run: Table 2's row (polytrope_report.json)."""
     diag = read_diagnostics(Path(outdir) / "diagnostics.csv")
     res: dict = measure(cfg, state, float(diag["e_tot"][0]))
+    # the end values depend on the phase of the remaining oscillation: also the means over
+    # the last tenth of the run
+    series = read_series(Path(outdir) / "scene_diagnostics.csv")
+    tail = series["time"] >= series["time"][0] + 0.9 * (state.time - series["time"][0])
+    res["drho_c_tail"] = float(np.mean(series["rho_c"][tail] / series["rho_c_model"][tail]) - 1)
+    res["dr_s_tail"] = float(np.mean(series["r_s"][tail] / series["r_s_model"][tail]) - 1)
+    relaxed = Path(outdir) / RELAXED_NAME
+    if relaxed.is_file() and not cfg.scene.relaxed_star:
+        info = read_snapshot(relaxed)[1].meta
+        res["relax_steps"] = int(info.get("RelaxSteps", 0))
+        res["relax_residual"] = float(info.get("RelaxResidual", math.nan))
     res.update(scheme=cfg.sph.scheme, index=cfg.scene.index, mass=cfg.scene.mass,
                radius=cfg.scene.radius, rho_c_analytic=model(cfg).rho_c)
     (Path(outdir) / "polytrope_report.json").write_text(json.dumps(res, indent=2) + "\n")
