@@ -57,8 +57,18 @@ def case_dir(outdir: Path, index: float, scheme: str) -> Path:
     return Path(outdir) / "runs" / f"n{index:g}_{scheme}"
 
 
+def _scene_overrides(particles: int | None, relax: str | None) -> dict:
+    over: dict = {}
+    if particles is not None:
+        over["particles"] = int(particles)
+    if relax is not None:
+        over["relax"] = relax
+    return over
+
+
 def case_config(index: float, scheme: str, particles: int | None = None, quick: bool = False,
-                fraction: float | None = None, inputs: Path = INPUTS) -> Config:
+                fraction: float | None = None, relax: str | None = None,
+                inputs: Path = INPUTS) -> Config:
     """The shipped namelist with the scheme (and particles) set; ``fraction`` runs only that
     fraction of its t_end (``quick``: QUICK_PERIODS and QUICK_PARTICLES unless given)."""
     path = inputs / NAMELISTS[index]
@@ -68,8 +78,8 @@ def case_config(index: float, scheme: str, particles: int | None = None, quick: 
     if quick:
         particles = particles or QUICK_PARTICLES
         fraction = fraction or QUICK_PERIODS
-    if particles is not None:
-        over["polytrope"] = {"particles": int(particles)}
+    if _scene_overrides(particles, relax):
+        over["polytrope"] = _scene_overrides(particles, relax)
     cfg = load_config(path, over)
     if fraction is not None:
         t_end = fraction * cfg.run.t_end
@@ -80,9 +90,9 @@ def case_config(index: float, scheme: str, particles: int | None = None, quick: 
 
 def run_case(index: float, scheme: str, outdir: Path, particles: int | None = None,
              quick: bool = False, threads: int | None = None, reuse: bool = False,
-             fraction: float | None = None) -> dict:
+             fraction: float | None = None, relax: str | None = None) -> dict:
     d = case_dir(outdir, index, scheme)
-    cfg = case_config(index, scheme, particles, quick, fraction)
+    cfg = case_config(index, scheme, particles, quick, fraction, relax)
     if reuse and (d / "polytrope_report.json").is_file():
         # measured again from the stored run (its last snapshot and series), so that the table
         # follows the current measurement code
@@ -135,8 +145,10 @@ def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
                      f"| {r['dr_s']:+.3f} ({r['dr_s_tail']:+.3f}) | "
                      f"{r['paper_dr_s']:.2g} | {r['ekin_eint']:.1e} | {r['paper_ekin_eint']:.0e} | "
                      f"{r['de_e0']:.1e} | {r['paper_de_e0']:.0e} |")
+    relax = sorted({str(r.get("relax", "?")) for r in results})
     md_path = Path(outdir) / "polytrope_table2.md"
     md_path.write_text(
+        f"Relaxation before the free evolution: {', '.join(relax)}.\n"
         "Polytropes at the end of the free evolution (the paper's Table 2 beside; the paper "
         "lists magnitudes, ours are signed: - is a central density or radius below the "
         "model's).\ndrho_c/rho_c: mean SPH density of the particles nearest the centre of mass "
@@ -205,13 +217,13 @@ def figure_energy(outdir: Path, stars, path: Path) -> Path:
 
 def study(outdir: Path, stars=(1.5, 2.5), schemes=SCHEMES, particles: int | None = None,
           quick: bool = False, threads: int | None = None, reuse: bool = False,
-          fraction: float | None = None, log=print) -> dict:
+          fraction: float | None = None, relax: str | None = None, log=print) -> dict:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     results = []
     for index in stars:
         for scheme in schemes:
-            r = run_case(index, scheme, outdir, particles, quick, threads, reuse, fraction)
+            r = run_case(index, scheme, outdir, particles, quick, threads, reuse, fraction, relax)
             results.append(r)
             how = "reused" if r.get("reused") else f"{r['steps']} steps, {r['wall_s']:.0f} s"
             log(f"n = {index:g} {scheme:11s} ({MODEL[(index, scheme)]}): N = {r['n']}, {how}: "
@@ -252,10 +264,13 @@ def main(argv: list[str]) -> int:
                     help="keep finished runs in DIR/runs (a polytrope_report.json present)")
     ap.add_argument("--fraction", type=float, default=None, metavar="F",
                     help="run only this fraction of the namelists' t_end")
+    ap.add_argument("--relax", default=None, choices=["tangential", "free", "tangential_free", "none"],
+                    help="relaxation before the free evolution (default: the namelists', "
+                    "'tangential' as in the paper)")
     ap.add_argument("--threads", type=int, default=None, metavar="N")
     a = ap.parse_args(argv)
     if a.fraction is not None and not 0 < a.fraction <= 1:
         raise PysphError("--fraction must be in (0, 1]")
     study(a.output, tuple(a.stars), tuple(a.schemes), a.particles, a.quick, a.threads, a.reuse,
-          a.fraction, log=lambda msg: print(msg, flush=True))
+          a.fraction, a.relax, log=lambda msg: print(msg, flush=True))
     return 0

@@ -94,6 +94,23 @@ def test_relaxation_lowers_the_tangential_force() -> None:
     assert res.converged and res.history[-1] < 0.1 * res.history[0]
 
 
+def test_free_relaxation_settles_the_star_into_its_sph_equilibrium() -> None:
+    cfg = small(relax="tangential_free", relax_max_steps=150, relax_free_tol=1e-9)
+    star = pt.model(cfg)
+    st, info = pt.relax_star(cfg, pt.place(cfg, star), log=lambda *_: None)
+    assert info["RelaxSteps"] > 0 and info["RelaxFreeSteps"] == 150
+    assert info["RelaxFreeResidual"] < 0.2 * info["RelaxFreeResidualStart"]
+    # each particle on its model adiabat (gamma = 1 + 1/n: one adiabat, P = K rho^gamma)
+    gam = cfg.eos.gamma
+    np.testing.assert_allclose(st.u, star.K * st.rho ** (gam - 1) / (gam - 1), rtol=1e-6)
+    make_solver(cfg).compute(st)
+    free = pt.measure(cfg, st)
+    tangential, _ = pt.relax_star(small(relax_max_steps=60), pt.place(cfg, star),
+                                  log=lambda *_: None)
+    make_solver(cfg).compute(tangential)
+    assert abs(free["drho_c"]) < abs(pt.measure(cfg, tangential)["drho_c"])
+
+
 def test_star_needs_gravity_an_open_box_and_its_own_K() -> None:
     text = N15.read_text()
     with pytest.raises(ConfigError, match=r"&gravity enabled: a star is held together"):

@@ -102,26 +102,59 @@ def _solver_accelerations(solver):
     return acc
 
 
+def _entropy(cfg: Config, star: Polytrope, r: np.ndarray) -> np.ndarray:
+    """A = P/rho^gamma of the model at radii r (the adiabat each particle keeps); theta is
+    floored at 1e-3 so that gamma != 1 + 1/n stays finite at the surface."""
+    th = np.maximum(star.theta(r), 1e-3)
+    return star.p_c / star.rho_c**cfg.eos.gamma * th ** (star.n + 1.0 - star.n * cfg.eos.gamma)
+
+
 def relax_star(cfg: Config, state: ParticleState, log=print) -> tuple[ParticleState, dict]:
-    """Non-radial damped relaxation with the run's SPH scheme and gravity (u held); returns
-    the relaxed star and what the relaxation did (for the snapshot's metadata)."""
+    """Damped relaxation with the run's SPH scheme and gravity; returns the relaxed star and
+    what the relaxation did (for the snapshot's metadata).
+
+    'tangential' (the paper's): particles move on their spheres only, u held (the radii, the
+    mass profile and the model's u(r) are kept exactly). 'free': every component moves,
+    damped on half a dynamical time, each particle's u following its model adiabat,
+    u = A rho^(gamma-1)/(gamma-1) with the SPH density, so that the star settles into the
+    equilibrium of the discretised equations. 'tangential_free': the one, then the other."""
     from ..driver import make_solver
 
     p = cfg.scene
+    star = model(cfg)
     solver = make_solver(cfg)
-    res = relax(state, _solver_accelerations(solver), mode="tangential",
-                centre=centre_of_mass(state), tol=p.relax_tol, max_steps=p.relax_max_steps,
-                courant=cfg.timestep.courant)
-    how = "reached" if res.converged else "did NOT reach"
-    log(f"polytrope: non-radial relaxation {how} relax_tol = {p.relax_tol:g} in {res.steps} "
-        f"steps (rms tangential force / pressure scale {res.history[0]:.3g} -> {res.residual:.3g})")
-    st = res.state
-    st.vel[:] = 0.0
+    forces = _solver_accelerations(solver)
+    info: dict[str, object] = {}
+    st = state
+    gam = cfg.eos.gamma
+    stages = {"tangential": ("tangential",), "free": ("free",),
+              "tangential_free": ("tangential", "free")}[p.relax]
+    for stage in stages:
+        kw: dict = {}
+        if stage == "free":
+            a_ent = _entropy(cfg, star, np.linalg.norm(st.pos - centre_of_mass(st), axis=1))
+
+            def on_adiabat(s: ParticleState, a_ent=a_ent) -> None:
+                s.u = a_ent * s.rho ** (gam - 1.0) / (gam - 1.0)
+
+            t_dyn = math.sqrt(star.radius**3 / (star.G * star.mass))
+            kw = {"after_step": on_adiabat, "damping_time": 0.5 * t_dyn}
+        tol = p.relax_tol if stage == "tangential" else p.relax_free_tol
+        res = relax(st, forces, mode=stage, centre=centre_of_mass(st), tol=tol,
+                    max_steps=p.relax_max_steps, courant=cfg.timestep.courant, **kw)
+        how = "reached" if res.converged else "did NOT reach"
+        what = "rms tangential force" if stage == "tangential" else "rms force"
+        log(f"polytrope: {stage} relaxation {how} its tolerance {tol:g} in {res.steps} "
+            f"steps ({what} / pressure scale {res.history[0]:.3g} -> {res.residual:.3g})")
+        tag = "" if stage == "tangential" else "Free"
+        info |= {f"Relax{tag}Steps": int(res.steps), f"Relax{tag}Converged": bool(res.converged),
+                 f"Relax{tag}ResidualStart": float(res.history[0]),
+                 f"Relax{tag}Residual": float(res.residual)}
+        st = res.state
+        st.vel[:] = 0.0
     st.acc[:] = 0.0
     st.forces_valid = False
     st.time, st.step, st.dt = 0.0, 0, 0.0
-    info = {"RelaxSteps": int(res.steps), "RelaxConverged": bool(res.converged),
-            "RelaxResidualStart": float(res.history[0]), "RelaxResidual": float(res.residual)}
     return st, info
 
 
@@ -158,7 +191,7 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     star = model(cfg)
     state = place(cfg, star)
     info: dict[str, object] = {"RelaxSteps": 0}
-    if cfg.scene.relax == "tangential":
+    if cfg.scene.relax != "none":
         state, info = relax_star(cfg, state)
     out = Path(outdir) if outdir is not None else cfg.output_dir
     out.mkdir(parents=True, exist_ok=True)
@@ -232,7 +265,7 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
         info = read_snapshot(relaxed)[1].meta
         res["relax_steps"] = int(info.get("RelaxSteps", 0))
         res["relax_residual"] = float(info.get("RelaxResidual", math.nan))
-    res.update(scheme=cfg.sph.scheme, index=cfg.scene.index, mass=cfg.scene.mass,
+    res.update(scheme=cfg.sph.scheme, relax=cfg.scene.relax, index=cfg.scene.index, mass=cfg.scene.mass,
                radius=cfg.scene.radius, rho_c_analytic=model(cfg).rho_c)
     (Path(outdir) / "polytrope_report.json").write_text(json.dumps(res, indent=2) + "\n")
     print(f"polytrope n = {cfg.scene.index:g} at t = {res['time']:.4g} s ({cfg.sph.scheme}, "

@@ -25,15 +25,24 @@ class PolytropeParams:
                            "paper's way); 'stretched': a close-packed lattice stretched radially "
                            "to m(r) (Herant 1992; N then differs from `particles` by < 1 shell).")
     seed: int = param(1, doc="Seed of the random placement (and of the lattice's rotation).", min=0)
-    relax: str = param("tangential", choices=("tangential", "none"),
+    relax: str = param("tangential", choices=("tangential", "free", "tangential_free", "none"),
                        doc="Relaxation before the free evolution: 'tangential', damped motion "
                        "with the radial components removed (the paper's non-radial relaxation: "
-                       "radii, hence the mass profile, kept exactly), or 'none'.")
-    relax_tol: float = param(0.02, doc="Stop the relaxation when the rms tangential acceleration "
-                             "falls below this fraction of the rms pressure scale cs^2/h.", min=0,
+                       "radii, hence the mass profile, and the model's u(r) kept exactly); "
+                       "'free', damped motion in every direction, each particle's u on its "
+                       "model adiabat (the star settles into the SPH equilibrium); "
+                       "'tangential_free', both in turn; or 'none'.")
+    relax_tol: float = param(0.02, doc="Stop a relaxation stage when the rms (tangential) "
+                             "acceleration falls below this fraction of the rms pressure scale "
+                             "cs^2/h.", min=0,
                              min_exclusive=True, max=1)
-    relax_max_steps: int = param(300, doc="Largest number of relaxation steps (the relaxation "
-                                 "reports whether it reached relax_tol).", min=1, max=1000000)
+    relax_free_tol: float = param(2e-3, doc="The same for the 'free' stage, where the force "
+                                  "left is the radial imbalance (a fraction of gravity, which is "
+                                  "~h/R of the pressure scale: hence the smaller default).",
+                                  min=0, min_exclusive=True, max=1)
+    relax_max_steps: int = param(300, doc="Largest number of relaxation steps per stage (the "
+                                 "relaxed star records whether relax_tol was reached).", min=1,
+                                 max=1000000)
     relaxed_star: str = param("", is_path=True,
                               doc="Start from this relaxed-star snapshot (a relaxed_star.hdf5 "
                               "written by an earlier run) instead of placing and relaxing the "
