@@ -489,7 +489,14 @@ def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
                      "= .false. on every axis")
     if problems:
         raise problems.error(path)
-    return Config(**built, scene=scene, path=path, text=text)
+    cfg = Config(**built, scene=scene, path=path, text=text)
+    if overrides:
+        # the text kept (snapshots store it) must be what runs: the overridden values
+        # included, so regenerate it rather than keep the file's
+        note = "".join(f"! overridden: &{g} {k} = {_show(v)}\n"
+                       for g, kv in overrides.items() for k, v in kv.items())
+        cfg = dataclasses.replace(cfg, text=f"! from {path}\n{note}\n" + config_to_namelist_text(cfg))
+    return cfg
 
 
 def config_from_text(text: str, path: str = "<string>",

@@ -335,3 +335,13 @@ def test_config_module_does_not_import_scene_setups() -> None:
     assert loaded == {"pysph_iad", "pysph_iad.errors", "pysph_iad.config", "pysph_iad.scenes",
                       "pysph_iad.scenes.sedov_params", "pysph_iad.scenes.thermal_wave_params",
                       "pysph_iad.scenes.polytrope_params"}
+
+
+def test_overrides_are_in_the_kept_text(tmp_path: Path) -> None:
+    # snapshots store cfg.text: with overrides it must describe what actually ran
+    f = tmp_path / "o.nml"
+    f.write_text("&run scene = 'sedov', t_end = 0.1 /\n&sph scheme = 'iad0' /\n")
+    cfg = load_config(f, {"sph": {"scheme": "std"}})
+    assert "overridden: &sph scheme = 'std'" in cfg.text
+    again = config_from_text(cfg.text)
+    assert again.sph.scheme == "std" and again == cfg
