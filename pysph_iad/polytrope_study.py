@@ -111,7 +111,7 @@ def run_case(index: float, scheme: str, outdir: Path, particles: int | None = No
 
 
 _COLUMNS = ("model", "scheme", "index", "n", "time", "drho_c", "dr_s", "ekin_eint", "de_e0",
-            "drho_c_tail", "dr_s_tail",
+            "drho_c_tail", "dr_s_tail", "momentum_drift",
             "paper_drho_c", "paper_dr_s", "paper_ekin_eint", "paper_de_e0")
 
 
@@ -124,6 +124,7 @@ def table_rows(results: list[dict]) -> list[dict]:
                      "time": r["time"], "drho_c": r["drho_c"], "dr_s": r["dr_s"],
                      "ekin_eint": r["ekin_eint"], "de_e0": r["de_e0"],
                      "drho_c_tail": r["drho_c_tail"], "dr_s_tail": r["dr_s_tail"],
+                     "momentum_drift": r["momentum_drift"],
                      "paper_drho_c": paper[0], "paper_dr_s": paper[1],
                      "paper_ekin_eint": paper[2], "paper_de_e0": paper[3]})
     return sorted(rows, key=lambda r: r["model"])
@@ -141,7 +142,7 @@ def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['model']} | {r['scheme']} | {r['index']:g} | {r['n']} | {r['time']:.3g} "
-                     f"| {r['drho_c']:+.3f} ({r['drho_c_tail']:+.3f}) | {r['paper_drho_c']:.0e} "
+                     f"| {r['drho_c']:+.3f} ({r['drho_c_tail']:+.3f}) | {r['paper_drho_c']:.2g} "
                      f"| {r['dr_s']:+.3f} ({r['dr_s_tail']:+.3f}) | "
                      f"{r['paper_dr_s']:.2g} | {r['ekin_eint']:.1e} | {r['paper_ekin_eint']:.0e} | "
                      f"{r['de_e0']:.1e} | {r['paper_de_e0']:.0e} |")

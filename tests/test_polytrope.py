@@ -138,6 +138,7 @@ def test_free_evolution_conserves_energy_and_stays_bound(tmp_path: Path) -> None
     assert s["step"].size == d["step"].size
     rep = json.loads((tmp_path / "polytrope_report.json").read_text())
     assert rep["de_e0"] < 1e-3 and abs(rep["dr_s"]) < 0.15 and abs(rep["drho_c"]) < 0.3
+    assert rep["momentum_drift"] < 1e-4
     assert (tmp_path / pt.RELAXED_NAME).is_file()
 
 
@@ -185,7 +186,7 @@ def test_study_writes_table2_and_figures(tmp_path: Path) -> None:
     md = (tmp_path / "polytrope_table2.md").read_text()
     for model in ("E1", "E2", "E3"):
         assert f"| {model} |" in md
-    assert "| 1e-03 |" in md                     # the paper's E1 central-density error beside
+    assert "| 0.001 |" in md                     # the paper's E1 central-density error beside
     rows = json.loads((tmp_path / "polytrope_table2.json").read_text())
     assert all(np.isfinite(r["drho_c"]) and r["de_e0"] < 1e-2 for r in rows)
     # --reuse: nothing re-run, same table

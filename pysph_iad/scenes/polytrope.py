@@ -247,6 +247,11 @@ def measure(cfg: Config, state: ParticleState, e0: float | None = None) -> dict[
            "ekin_eint": m["e_kin"] / m["e_int"], "e_tot": e_tot}
     out.update(m)
     out["de_e0"] = abs(e_tot - e0) / abs(e0) if e0 else math.nan
+    # linear-momentum drift, in units of M v_esc/sqrt(2) = M sqrt(G M / R) of the model
+    c = conserved(state)
+    mtot = float(state.mass.sum())
+    v_scale = math.sqrt(cfg.gravity.gconst * mtot / cfg.scene.radius)
+    out["momentum_drift"] = math.sqrt(c["px"] ** 2 + c["py"] ** 2 + c["pz"] ** 2) / (mtot * v_scale)
     return out
 
 
