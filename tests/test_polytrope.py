@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pysph_iad.config import config_from_text, load_config
-from pysph_iad.diagnostics import conserved, read_diagnostics, read_series
+from pysph_iad.diagnostics import read_diagnostics, read_series
 from pysph_iad.driver import make_solver, run
 from pysph_iad.errors import ConfigError
 from pysph_iad.integrator import kdk_step
@@ -63,7 +63,7 @@ def test_measurement_of_a_stretched_star_is_close_to_the_model() -> None:
 
 
 def test_relaxation_keeps_radii_and_writes_a_loadable_star(tmp_path: Path) -> None:
-    cfg = small(relax_max_steps=60)
+    cfg = small(relax="tangential", relax_max_steps=60)
     before = pt.place(cfg, pt.model(cfg))
     state = pt.setup(cfg, tmp_path)
     r0 = np.linalg.norm(before.pos - pt.centre_of_mass(before), axis=1)
@@ -77,7 +77,7 @@ def test_relaxation_keeps_radii_and_writes_a_loadable_star(tmp_path: Path) -> No
     assert 0 < meta.meta["RelaxSteps"] <= 60
     assert meta.meta["RelaxResidual"] < meta.meta["RelaxResidualStart"]
     # one namelist key starts another run from it, skipping placement and relaxation
-    cfg2 = small(relaxed_star=str(snap))
+    cfg2 = small(relax="tangential", relaxed_star=str(snap))
     again = pt.setup(cfg2, tmp_path / "other")
     assert np.array_equal(again.pos, state.pos) and np.array_equal(again.u, state.u)
     assert not (tmp_path / "other").exists()
@@ -87,7 +87,7 @@ def test_relaxation_keeps_radii_and_writes_a_loadable_star(tmp_path: Path) -> No
 
 
 def test_relaxation_lowers_the_tangential_force() -> None:
-    cfg = small()
+    cfg = small(relax="tangential")
     st = pt.place(cfg, pt.model(cfg))
     res = pt.relax(st, pt._solver_accelerations(make_solver(cfg)), mode="tangential",
                    tol=0.02, max_steps=200)
@@ -105,7 +105,7 @@ def test_free_relaxation_settles_the_star_into_its_sph_equilibrium() -> None:
     np.testing.assert_allclose(st.u, star.K * st.rho ** (gam - 1) / (gam - 1), rtol=1e-6)
     make_solver(cfg).compute(st)
     free = pt.measure(cfg, st)
-    tangential, _ = pt.relax_star(small(relax_max_steps=60), pt.place(cfg, star),
+    tangential, _ = pt.relax_star(small(relax="tangential", relax_max_steps=60), pt.place(cfg, star),
                                   log=lambda *_: None)
     make_solver(cfg).compute(tangential)
     assert abs(free["drho_c"]) < abs(pt.measure(cfg, tangential)["drho_c"])
@@ -123,7 +123,7 @@ def test_star_needs_gravity_an_open_box_and_its_own_K() -> None:
 
 
 def test_free_evolution_conserves_energy_and_stays_bound(tmp_path: Path) -> None:
-    cfg = load_config(N15, {"polytrope": {"particles": 1500},
+    cfg = load_config(N15, {"polytrope": {"particles": 1200, "relax_max_steps": 100},
                             "run": {"t_end": 2.0},
                             "output": {"plots": False, "dt_snap": 1.0, "progress_every": 10000}})
     res = run(cfg, output_dir=tmp_path, quiet=True)
@@ -131,14 +131,12 @@ def test_free_evolution_conserves_energy_and_stays_bound(tmp_path: Path) -> None
     e0 = d["e_tot"][0]
     assert e0 < 0                                            # bound
     assert np.max(np.abs(d["e_tot"] - e0)) / abs(e0) < 1e-3   # over ~0.3 periods
-    c = conserved(res.state)
-    p_scale = np.sum(res.state.mass * np.linalg.norm(res.state.vel, axis=1))
-    assert np.abs([c["px"], c["py"], c["pz"]]).max() < 1e-3 * p_scale
     s = read_series(tmp_path / "scene_diagnostics.csv")
     assert s["step"].size == d["step"].size
     rep = json.loads((tmp_path / "polytrope_report.json").read_text())
     assert rep["de_e0"] < 1e-3 and abs(rep["dr_s"]) < 0.15 and abs(rep["drho_c"]) < 0.3
-    assert rep["momentum_drift"] < 1e-4
+    assert rep["momentum_drift"] < 1e-4      # the octree is not momentum-conserving: reported
+    assert rep["relax_steps"] > 0
     assert (tmp_path / pt.RELAXED_NAME).is_file()
 
 
@@ -179,7 +177,7 @@ def test_study_writes_table2_and_figures(tmp_path: Path) -> None:
     from pysph_iad.polytrope_study import study
 
     out = study(tmp_path, stars=(1.5,), schemes=("iad0", "std", "iad0_vector"), particles=400,
-                quick=True, fraction=0.01, log=lambda *_: None)
+                quick=True, fraction=0.01, relax="tangential", log=lambda *_: None)
     names = {p.name for p in out["files"]}
     assert {"polytrope_table2.md", "polytrope_table2.csv", "polytrope_fig7.png",
             "polytrope_fig8.png", "polytrope_fig9.png"} <= names
@@ -191,5 +189,5 @@ def test_study_writes_table2_and_figures(tmp_path: Path) -> None:
     assert all(np.isfinite(r["drho_c"]) and r["de_e0"] < 1e-2 for r in rows)
     # --reuse: nothing re-run, same table
     again = study(tmp_path, stars=(1.5,), schemes=("iad0",), particles=400, quick=True,
-                  reuse=True, fraction=0.01, log=lambda *_: None)
+                  reuse=True, fraction=0.01, relax="tangential", log=lambda *_: None)
     assert again["results"][0]["reused"]

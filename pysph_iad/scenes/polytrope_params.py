@@ -25,13 +25,13 @@ class PolytropeParams:
                            "paper's way); 'stretched': a close-packed lattice stretched radially "
                            "to m(r) (Herant 1992; N then differs from `particles` by < 1 shell).")
     seed: int = param(1, doc="Seed of the random placement (and of the lattice's rotation).", min=0)
-    relax: str = param("tangential", choices=("tangential", "free", "tangential_free", "none"),
+    relax: str = param("tangential_free", choices=("tangential", "free", "tangential_free", "none"),
                        doc="Relaxation before the free evolution: 'tangential', damped motion "
                        "with the radial components removed (the paper's non-radial relaxation: "
                        "radii, hence the mass profile, and the model's u(r) kept exactly); "
                        "'free', damped motion in every direction, each particle's u on its "
                        "model adiabat (the star settles into the SPH equilibrium); "
-                       "'tangential_free', both in turn; or 'none'.")
+                       "'tangential_free', both in turn (the default: a star in equilibrium); or 'none'.")
     relax_tol: float = param(0.02, doc="Stop a relaxation stage when the rms (tangential) "
                              "acceleration falls below this fraction of the rms pressure scale "
                              "cs^2/h.", min=0,
