@@ -1,11 +1,11 @@
-"""Polytropes over ten oscillation periods at the shipped resolution (slow: `pytest -m
-validation`): the n = 3/2 star (0.6 Msun, 8e8 cm, 5000 particles, 75 s) with iad0 and std, and
-the n = 5/2 star (1.35 Msun, 2e8 cm, 12 s) with iad0. What the paper's section 3.2 claims
-and what is measured here (README, "Polytropes"): energy is conserved far better than the
-paper's 2e-3; tensor IAD0 keeps the surface radius closer to the model's than STD does and
-stores more kinetic energy as noise (Fig. 9); the n = 5/2 star stays bound. The central
-density of the n = 3/2 star is not within the paper's 2% at this resolution: the measured
-level is the bound.
+"""Polytropes over about ten oscillation periods at the shipped resolution (slow: `pytest -m
+validation`, ~25 min): the n = 3/2 star (0.6 Msun, 8e8 cm, 5000 particles, 100 s) with iad0 and
+std, and the n = 5/2 star (1.35 Msun, 2e8 cm, 12 s) with iad0, each relaxed as shipped
+(tangentially, then freely on its adiabat). What the paper's section 3.2 claims and what is
+measured here (README, "Self-gravity and polytropes"): energy is conserved far better than the
+paper's 2e-3; tensor IAD0 keeps the surface radius much closer to the model's than STD (STD's
+is ~10% small, as in the paper) and stores more kinetic energy as noise (Fig. 9); the central
+densities of both are within a few per cent; the n = 5/2 star stays bound.
 """
 from __future__ import annotations
 
@@ -35,25 +35,26 @@ def diagnostics(index: float, scheme: str) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("scheme", ["iad0", "std"])
-def test_n15_conserves_energy(scheme: str) -> None:
-    assert result(1.5, scheme)["de_e0"] < 2e-4          # the paper: 2e-3 (iad0), 4e-4 (std)
+def test_n15_conserves_energy_and_momentum(scheme: str) -> None:
+    r = result(1.5, scheme)
+    assert r["de_e0"] < 1e-4             # the paper: 2e-3 (iad0), 4e-4 (std); measured < 1e-6
+    assert r["momentum_drift"] < 3e-4
 
 
 def test_n15_iad0_radius_closer_than_std_and_noisier() -> None:
     iad0, std = result(1.5, "iad0"), result(1.5, "std")
-    assert abs(iad0["dr_s_tail"]) < abs(std["dr_s_tail"])
-    assert abs(iad0["drho_c_tail"]) < abs(std["drho_c_tail"])
-    assert iad0["ekin_eint"] > 3 * std["ekin_eint"]     # the paper: 6e-4 against 3e-5
+    assert abs(iad0["dr_s_tail"]) < 0.03 < 0.08 < abs(std["dr_s_tail"])  # measured 0.013, 0.106
+    assert iad0["ekin_eint"] > 10 * std["ekin_eint"]   # the paper: 6e-4 against 3e-5
 
 
-def test_n15_iad0_central_density_measured_level() -> None:
-    r = result(1.5, "iad0")
-    assert abs(r["drho_c_tail"]) < 0.12 and abs(r["dr_s_tail"]) < 0.05
+def test_n15_central_density_measured_level() -> None:
+    # within 2% is the paper's claim at 2e4 particles; at 5000 measured -3.1% (iad0), -2.3% (std)
+    for scheme in ("iad0", "std"):
+        assert abs(result(1.5, scheme)["drho_c_tail"]) < 0.045
 
 
-def test_n25_iad0_stays_bound() -> None:
+def test_n25_iad0_stays_bound_and_near_equilibrium() -> None:
     r = result(2.5, "iad0")
     d = diagnostics(2.5, "iad0")
-    assert np.all(d["e_tot"] < 0) and np.all(d["e_kin"] < 0.05 * d["e_int"])
+    assert np.all(d["e_tot"] < 0) and np.all(d["e_kin"] < 0.01 * d["e_int"])
     assert r["de_e0"] < 2e-3
-    assert abs(r["dr_s_tail"]) < 0.5

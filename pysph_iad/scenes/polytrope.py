@@ -62,9 +62,10 @@ def _check(cfg: Config) -> None:
     if cfg.eos.kind == "polytrope":
         k_model = model(cfg).K
         if abs(cfg.eos.k_polytrope / k_model - 1.0) > 1e-3:
-            raise ConfigError(path, "eos", "k_polytrope", f"{cfg.eos.k_polytrope:.6g} is not the star's polytropic "
-                              f"constant {k_model:.6g} (with kind = 'polytrope' it must be, for "
-                              "the star to be in equilibrium)")
+            raise ConfigError(path, "eos", "k_polytrope",
+                              f"{cfg.eos.k_polytrope:.6g} is not the star's polytropic constant "
+                              f"{k_model:.6g} (with kind = 'polytrope' it must be, for the star "
+                              "to be in equilibrium)")
 
 
 def centre_of_mass(state: ParticleState) -> np.ndarray:
@@ -171,8 +172,9 @@ def load_relaxed(cfg: Config) -> ParticleState:
     state, meta = read_snapshot(p.relaxed_star)
     path = str(cfg.path or "<namelist>")
     got = meta.meta
+    # gamma too: the star's u were set (and relaxed) for its gamma
     for key, want in (("PolytropeIndex", p.index), ("StarMass_Msun", p.mass),
-                      ("StarRadius_cm", p.radius)):
+                      ("StarRadius_cm", p.radius), ("Gamma", cfg.eos.gamma)):
         have = got.get(key)
         if have is None or abs(float(have) - want) > 1e-9 * abs(want):
             raise ConfigError(path, "polytrope", "relaxed_star",
