@@ -5,7 +5,8 @@ std, and the n = 5/2 star (1.35 Msun, 2e8 cm, 12 s) with iad0, each relaxed as s
 measured here (README, "Self-gravity and polytropes"): energy is conserved far better than the
 paper's 2e-3; tensor IAD0 keeps the surface radius much closer to the model's than STD (STD's
 is ~10% small, as in the paper) and stores more kinetic energy as noise (Fig. 9); the central
-densities of both are within a few per cent; the n = 5/2 star stays bound.
+densities of both are within a few per cent; the n = 5/2 star stays bound, inflated by
+tensor IAD0's surface pressure error (the paper's section 2.3).
 """
 from __future__ import annotations
 
@@ -58,3 +59,6 @@ def test_n25_iad0_stays_bound_and_near_equilibrium() -> None:
     d = diagnostics(2.5, "iad0")
     assert np.all(d["e_tot"] < 0) and np.all(d["e_kin"] < 0.01 * d["e_int"])
     assert r["de_e0"] < 2e-3
+    # tensor IAD0 over-estimates the pressure gradient near the surface and the loosely bound
+    # n = 5/2 star inflates (the paper's section 2.3): measured R_s +44%, rho_c -38%
+    assert 0.2 < r["dr_s_tail"] < 0.7 and -0.6 < r["drho_c_tail"] < -0.2
