@@ -185,7 +185,8 @@ def figure_structure(outdir: Path, stars, schemes: tuple[str, str], path: Path,
             ax.set_title(f"n = {index:g} ({'0.6 Msun, 8e8 cm' if index == 1.5 else '1.35 Msun, 2e8 cm'})",
                          fontsize=10)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
             ax.set_xlabel("t (s)")
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
@@ -209,7 +210,8 @@ def figure_energy(outdir: Path, stars, path: Path) -> Path:
             ax.set_xlabel("t (s)")
             ax.set_ylabel("E_kin / E_int")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
     fig.suptitle("Kinetic energy stored in the star (numerical noise and oscillation), "
                  "as in the paper's Fig. 9", fontsize=10)
     fig.savefig(path, dpi=110)
