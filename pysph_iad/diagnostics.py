@@ -89,13 +89,8 @@ def _fmt(v: object) -> str:
 
 
 def read_diagnostics(path: Path) -> dict[str, np.ndarray]:
-    with Path(path).open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    out: dict[str, np.ndarray] = {}
-    for c in COLUMNS:
-        if rows and c not in rows[0] and c == "e_pot":
-            out[c] = np.zeros(len(rows))  # files from before self-gravity had no e_pot column
-            continue
-        vals = [r[c] for r in rows]
-        out[c] = np.array(vals) if c == "dt_criterion" else np.array(vals, dtype=float)
-    return out
+    d = read_series(path)
+    if "e_pot" not in d:  # files from before self-gravity had no e_pot column
+        d["e_pot"] = np.zeros(d["step"].size)
+    d["dt_criterion"] = d["dt_criterion"].astype(str)
+    return {c: d[c] for c in COLUMNS}

@@ -31,7 +31,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .config import Config, load_config
-from .diagnostics import read_series
+from .diagnostics import read_diagnostics, read_series
 from .driver import run
 from .errors import PysphError
 from .scenes import polytrope as polytrope_scene
@@ -201,9 +201,10 @@ def figure_energy(outdir: Path, stars, path: Path) -> Path:
         for j, pair in enumerate((("iad0", "std"), ("iad0_vector", "std"))):
             ax = axes[i, j]
             for scheme in pair:
-                d = _series(outdir, index, scheme)
-                if d is None:
+                f = case_dir(outdir, index, scheme) / "diagnostics.csv"
+                if not f.is_file():
                     continue
+                d = read_diagnostics(f)
                 ax.semilogy(d["time"][1:], (d["e_kin"] / d["e_int"])[1:], label=scheme, lw=1.0,
                             **_STYLE[scheme])
             ax.set_title(f"n = {index:g}", fontsize=10)

@@ -24,6 +24,7 @@ Measurement (``monitor`` every step, ``measure``/``report`` at the end), like fo
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from pathlib import Path
@@ -40,7 +41,8 @@ from ..state import ParticleState
 from ..stellar_setup import random_sampling, stretched_grid, to_state
 
 RELAXED_NAME = "relaxed_star.hdf5"
-monitor_columns = ("rho_c", "rho_c_model", "r_s", "r_s_model", "e_kin", "e_int", "e_pot")
+# (the energies of every step are in diagnostics.csv already)
+monitor_columns = ("rho_c", "rho_c_model", "r_s", "r_s_model")
 
 
 def model(cfg: Config) -> Polytrope:
@@ -204,12 +206,14 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
 
 
 # ------------------------------------------------------------------ measurement
-def _model_references(cfg: Config, star: Polytrope, n: int) -> tuple[float, float, int, int]:
+@functools.lru_cache(maxsize=64)
+def _model_references(index: float, mass: float, radius: float, G: float, n_centre: int,
+                      surface_fraction: float, n: int) -> tuple[float, float, int, int]:
     """Model mean density over the innermost n_centre mass coordinates and mean radius over
     the outermost surface_fraction ones: (rho_ref, r_ref, k_centre, k_surface)."""
-    p = cfg.scene
-    k_c = min(p.n_centre, n)
-    k_s = max(1, int(round(p.surface_fraction * n)))
+    star = Polytrope(index, mass * MSUN_CGS, radius, G=G)
+    k_c = min(n_centre, n)
+    k_s = max(1, int(round(surface_fraction * n)))
     q_c = (np.arange(k_c) + 0.5) / n
     q_s = (np.arange(n - k_s, n) + 0.5) / n
     rho_ref = float(np.mean(star.density(star.radius_of_mass(q_c * star.mass))))
@@ -217,15 +221,10 @@ def _model_references(cfg: Config, star: Polytrope, n: int) -> tuple[float, floa
     return rho_ref, r_ref, k_c, k_s
 
 
-_REF_CACHE: dict[tuple, tuple[float, float, int, int]] = {}
-
-
 def references(cfg: Config, n: int) -> tuple[float, float, int, int]:
     p = cfg.scene
-    key = (p.index, p.mass, p.radius, cfg.gravity.gconst, p.n_centre, p.surface_fraction, n)
-    if key not in _REF_CACHE:
-        _REF_CACHE[key] = _model_references(cfg, model(cfg), n)
-    return _REF_CACHE[key]
+    return _model_references(p.index, p.mass, p.radius, cfg.gravity.gconst, p.n_centre,
+                             p.surface_fraction, n)
 
 
 def monitor(cfg: Config, state: ParticleState) -> dict[str, float]:
@@ -233,24 +232,22 @@ def monitor(cfg: Config, state: ParticleState) -> dict[str, float]:
     r = np.linalg.norm(state.pos - centre_of_mass(state), axis=1)
     inner = np.argpartition(r, k_c - 1)[:k_c]
     outer = np.argpartition(r, state.n - k_s)[state.n - k_s:]
-    e = conserved(state)
     return {"rho_c": float(np.mean(state.rho[inner])), "rho_c_model": rho_ref,
-            "r_s": float(np.mean(r[outer])), "r_s_model": r_ref,
-            "e_kin": e["e_kin"], "e_int": e["e_int"], "e_pot": e["e_pot"]}
+            "r_s": float(np.mean(r[outer])), "r_s_model": r_ref}
 
 
 def measure(cfg: Config, state: ParticleState, e0: float | None = None) -> dict[str, float]:
     """Table 2's columns for the state (``e0``: the total energy at the start)."""
     m = monitor(cfg, state)
-    e_tot = m["e_kin"] + m["e_int"] + m["e_pot"]
+    c = conserved(state)
     out = {"time": float(state.time), "n": state.n,
            "drho_c": m["rho_c"] / m["rho_c_model"] - 1.0,
            "dr_s": m["r_s"] / m["r_s_model"] - 1.0,
-           "ekin_eint": m["e_kin"] / m["e_int"], "e_tot": e_tot}
+           "ekin_eint": c["e_kin"] / c["e_int"], "e_tot": c["e_tot"],
+           "e_kin": c["e_kin"], "e_int": c["e_int"], "e_pot": c["e_pot"]}
     out.update(m)
-    out["de_e0"] = abs(e_tot - e0) / abs(e0) if e0 else math.nan
+    out["de_e0"] = abs(c["e_tot"] - e0) / abs(e0) if e0 else math.nan
     # linear-momentum drift, in units of M v_esc/sqrt(2) = M sqrt(G M / R) of the model
-    c = conserved(state)
     mtot = float(state.mass.sum())
     v_scale = math.sqrt(cfg.gravity.gconst * mtot / cfg.scene.radius)
     out["momentum_drift"] = math.sqrt(c["px"] ** 2 + c["py"] ** 2 + c["pz"] ** 2) / (mtot * v_scale)
