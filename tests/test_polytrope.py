@@ -51,6 +51,28 @@ def test_model_star_is_in_hydrostatic_balance(path: Path) -> None:
     assert rms_r > 5 * rms
 
 
+def layer_balance(scheme: str, lo: float, hi: float) -> float:
+    """Mean a_r / g_model over the mass-fraction layer (lo, hi] of the unrelaxed stretched
+    n = 5/2 star (5000 particles) with ``scheme``: > 0 pressure short of gravity, < 0 in excess."""
+    cfg = load_config(N25, {"polytrope": {"particles": 5000, "placement": "stretched",
+                                          "relax": "none"}, "sph": {"scheme": scheme}})
+    star = pt.model(cfg)
+    st = pt.place(cfg, star)
+    make_solver(cfg).compute(st)
+    r = np.linalg.norm(st.pos, axis=1)
+    q = star.enclosed_mass(r) / star.mass
+    m = (q > lo) & (q <= hi) & (r > 0)
+    return float(np.mean(np.einsum("ij,ij->i", st.acc[m], st.pos[m]) / r[m] / star.gravity(r[m])))
+
+
+def test_tensor_iad0_overestimates_the_pressure_gradient_below_the_surface() -> None:
+    # the paper's section 2.3 (tau underfilled near the edge): measured in the layers at mass
+    # fraction 0.7-0.9 and 0.9-0.97, iad0 -0.14 and -0.42 (pressure force above gravity),
+    # std -0.01 and +0.05; why the n = 5/2 star inflates with iad0 (README)
+    assert layer_balance("iad0", 0.9, 0.97) < -0.25 < -0.05 < layer_balance("std", 0.9, 0.97)
+    assert layer_balance("iad0", 0.7, 0.9) < -0.08 < layer_balance("std", 0.7, 0.9)
+
+
 def test_measurement_of_a_stretched_star_is_close_to_the_model() -> None:
     cfg = small(placement="stretched", particles=2000, relax="none")
     st = pt.place(cfg, pt.model(cfg))
