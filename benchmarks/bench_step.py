@@ -62,7 +62,7 @@ def child_baseline() -> dict[str, Any]:
     import numpy  # noqa: F401
     import pysph_iad.hydro  # noqa: F401
     import pysph_iad.kernels  # noqa: F401
-    import pysph_iad.lattice  # noqa: F401
+    import pysph_iad.setup.lattice  # noqa: F401
     return {"maxrss": _maxrss_bytes()}
 
 
@@ -70,7 +70,7 @@ def child_run(nside: int, threads: int, scheme: str, repeat: int, seed: int = 0)
     import numpy as np
     from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
     from pysph_iad.kernels import Kernel, eta_from_nb
-    from pysph_iad.lattice import cubic
+    from pysph_iad.setup.lattice import cubic
     from pysph_iad.state import ParticleState
 
     nthr = set_threads(threads)

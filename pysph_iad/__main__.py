@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import PysphError
+from pysph_iad.errors import PysphError
 
 USAGE = """\
 python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT] [--max-steps K]
@@ -43,29 +43,29 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("snapshot", type=Path)
             p.add_argument("--output", type=Path, default=None, metavar="DIR")
             a = p.parse_args(argv[1:])
-            from .plots import plot_snapshot
+            from pysph_iad.plots import plot_snapshot
             for png in plot_snapshot(a.snapshot, a.output):
                 print(png)
             return 0
         if argv and argv[0] == "compare":
-            from .compare import main as compare_main
+            from pysph_iad.studies.compare import main as compare_main
             return compare_main(argv[1:])
         if argv and argv[0] == "thermal-wave-study":
-            from .thermal_wave_study import main as study_main
+            from pysph_iad.studies.thermal_wave import main as study_main
             return study_main(argv[1:])
         if argv and argv[0] == "polytrope-study":
-            from .polytrope_study import main as polytrope_main
+            from pysph_iad.studies.polytrope import main as polytrope_main
             return polytrope_main(argv[1:])
         if argv and argv[0] == "keys":
-            from .config import keys_markdown
+            from pysph_iad.loader import keys_markdown
             print(keys_markdown())
             return 0
         a = _run_parser().parse_args(argv)
-        from .config import load_config
+        from pysph_iad.loader import load_config
         cfg = load_config(a.namelist)
         if a.threads is not None and a.threads < 0:
             raise PysphError("--threads must be >= 0")
-        from .driver import run
+        from pysph_iad.driver import run
         run(cfg, output_dir=a.output, restart=a.restart, threads=a.threads, quiet=a.quiet,
             max_steps=a.max_steps)
     except PysphError as exc:

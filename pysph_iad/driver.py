@@ -10,14 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Config, config_to_namelist_text
-from .diagnostics import DiagnosticsFile, SeriesFile
-from .errors import PysphError, RuntimeFailure
-from .hydro import Domain, HydroParams, HydroSolver, set_threads
-from .integrator import kdk_step, unphysical
-from .kernels import Kernel
-from .snapshot import read_snapshot, snapshot_name, write_snapshot
-from .state import ParticleState
+from pysph_iad.config import Config
+from pysph_iad.loader import config_to_namelist_text
+from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
+from pysph_iad.errors import PysphError, RuntimeFailure
+from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
+from pysph_iad.integrator import kdk_step, unphysical
+from pysph_iad.kernels import Kernel
+from pysph_iad.io.snapshot import read_snapshot, snapshot_name, write_snapshot
+from pysph_iad.state import ParticleState
 
 
 def scene_module(name: str):
@@ -190,7 +191,7 @@ class Run:
         if hasattr(mod, "report") and state.time >= t_end * (1 - 1e-9):
             result = mod.report(cfg, state, self.outdir)
         if cfg.output.plots:
-            from .plots import plot_run
+            from pysph_iad.plots import plot_run
             for png in plot_run(self.outdir, cfg, state):
                 self.log(f"plot: {png}")
         return RunResult(state, self.outdir, self.snapshots, result, steps, wall)

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
-from .errors import RuntimeFailure
-from .kernels import Kernel
+from pysph_iad import _core
+from pysph_iad.errors import RuntimeFailure
+from pysph_iad.kernels import Kernel
 
 #: Newton's constant in cgs (the code's units; SPEC.md).
 G_CGS = 6.674e-8

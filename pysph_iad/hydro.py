@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _core
-from .errors import RuntimeFailure
-from .kernels import Kernel, eta_from_nb
-from .state import ParticleState
+from pysph_iad import _core
+from pysph_iad.errors import RuntimeFailure
+from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.state import ParticleState
 
 SCHEME_IDS = {"std": 1, "iad0": 2, "iad0_vector": 3, "hybrid": 4}
 EOS_IDS = {"ideal": 1, "polytrope": 2}
@@ -136,7 +136,7 @@ class HydroSolver:
         if params.gravity:
             if any(domain.periodic[: domain.ndim]):
                 raise ValueError("self-gravity needs an open box (no periodic axis)")
-            from .gravity import Gravity
+            from pysph_iad.gravity import Gravity
             self.gravity = Gravity(kernel, G=params.grav_G, theta=params.grav_theta,
                                    quadrupole=params.grav_quadrupole)
         self._frozen: _FrozenGeometry | None = None

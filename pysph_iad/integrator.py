@@ -13,9 +13,9 @@ import dataclasses
 
 import numpy as np
 
-from .errors import RuntimeFailure
-from .hydro import ForceReport, HydroSolver
-from .state import ParticleState
+from pysph_iad.errors import RuntimeFailure
+from pysph_iad.hydro import ForceReport, HydroSolver
+from pysph_iad.state import ParticleState
 
 
 def kdk_step(state: ParticleState, solver: HydroSolver, dt: float) -> tuple[ParticleState, ForceReport]:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
+from pysph_iad import _core
 
 KERNEL_IDS = {"sinc": 1, "m4": 2}
 

@@ -16,11 +16,11 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from .config import config_from_text
-from .diagnostics import read_diagnostics
-from .sedov_exact import SedovSolution
-from .snapshot import SnapshotMeta, latest_snapshot, read_snapshot
-from .state import ParticleState
+from pysph_iad.loader import config_from_text
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.io.snapshot import SnapshotMeta, latest_snapshot, read_snapshot
+from pysph_iad.state import ParticleState
 
 __all__ = ["plot_snapshot", "plot_diagnostics", "plot_run"]
 

@@ -5,7 +5,7 @@ import numpy as np
 
 from pysph_iad.hydro import Domain, HydroParams, HydroSolver
 from pysph_iad.kernels import Kernel, eta_from_nb
-from pysph_iad.lattice import cubic
+from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
 
 

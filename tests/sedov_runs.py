@@ -7,8 +7,8 @@ import tempfile
 
 import numpy as np
 
-from pysph_iad.config import config_from_text
-from pysph_iad.diagnostics import read_diagnostics
+from pysph_iad.loader import config_from_text
+from pysph_iad.io.diagnostics import read_diagnostics
 from pysph_iad.driver import run
 from pysph_iad.scenes.sedov import measure
 

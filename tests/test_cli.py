@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pysph_iad.snapshot import read_snapshot
+from pysph_iad.io.snapshot import read_snapshot
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TINY = """&run scene='sedov' t_end=0.05 /

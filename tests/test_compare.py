@@ -6,8 +6,8 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import numpy as np
 
-from pysph_iad.compare import compare
-from pysph_iad.config import config_from_text
+from pysph_iad.studies.compare import compare
+from pysph_iad.loader import config_from_text
 from pysph_iad.driver import run
 from sedov_runs import sedov_text
 

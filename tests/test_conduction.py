@@ -17,7 +17,8 @@ import pytest
 
 from helpers import box, clustered_state, lattice_state
 from pysph_iad import _core
-from pysph_iad.config import ConductionConfig, config_from_text, load_config
+from pysph_iad.config import ConductionConfig
+from pysph_iad.loader import config_from_text, load_config
 from pysph_iad.driver import run
 from pysph_iad.errors import ConfigError
 from pysph_iad.hydro import SCHEME_IDS, HydroParams, HydroSolver

@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from pysph_iad.config import (CORE_GROUPS, Config, DomainConfig, RunConfig, config_from_text,
-                              config_to_namelist_text, keys_markdown, load_config, param)
+from pysph_iad.config import CORE_GROUPS, Config, DomainConfig, RunConfig
+from pysph_iad.loader import config_from_text, config_to_namelist_text, keys_markdown, load_config
+from pysph_iad.namelist import param
 from pysph_iad.errors import ConfigError
 from pysph_iad.scenes import (register_scene_params, registered_scenes, scene_params_class,
                               scene_registry, unregister_scene_params)
@@ -326,15 +327,43 @@ def test_scene_registry() -> None:
 def test_config_module_does_not_import_scene_setups() -> None:
     # Reading a config must not load set-up code (numpy, Fortran): only the params modules. A
     # fresh interpreter, since other tests in the session may import the set-ups themselves.
-    code = ("import sys; from pysph_iad.config import config_from_text; "
+    code = ("import sys; from pysph_iad.loader import config_from_text; "
             "config_from_text(\"&run scene='sedov', t_end=1 /\"); "
             "print([m for m in sys.modules if m.startswith(('pysph_iad', 'numpy'))])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1]).stdout
     loaded = set(ast.literal_eval(out))
-    assert loaded == {"pysph_iad", "pysph_iad.errors", "pysph_iad.config", "pysph_iad.scenes",
+    assert loaded == {"pysph_iad", "pysph_iad.errors", "pysph_iad.namelist", "pysph_iad.groups",
+                      "pysph_iad.config", "pysph_iad.loader", "pysph_iad.scenes",
                       "pysph_iad.scenes.sedov_params", "pysph_iad.scenes.thermal_wave_params",
                       "pysph_iad.scenes.polytrope_params"}
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module a file imports (at any depth of its code), as absolute names."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, f"{path}: relative import (the package uses absolute ones)"
+            names |= {node.module or ""} | {f"{node.module}.{a.name}" for a in node.names}
+    return names
+
+
+def test_namelist_engine_is_a_leaf_and_config_and_scenes_do_not_import_each_other() -> None:
+    pkg = Path(__file__).resolve().parents[1] / "pysph_iad"
+    ours = lambda p: {m for m in _imports(p) if m.startswith("pysph_iad")}  # noqa: E731
+    assert ours(pkg / "namelist.py") <= {"pysph_iad.errors", "pysph_iad.errors.ConfigError"}
+    assert not any(m.startswith("pysph_iad.scenes") or m.startswith("pysph_iad.loader")
+                   for m in ours(pkg / "config.py"))
+    # scenes may name the Config type, but never the loader that imports them
+    for path in (pkg / "scenes").rglob("*.py"):
+        bad = {m for m in ours(path) if m.startswith("pysph_iad.loader")}
+        assert not bad, f"{path.name} imports {bad}"
+    for path in (pkg / "scenes").rglob("*_params.py"):  # parameter groups: the engine only
+        assert ours(path) <= {"pysph_iad.namelist", "pysph_iad.namelist.param", "pysph_iad.groups",
+                              "pysph_iad.groups.register_scene_params"}, path.name
 
 
 def test_overrides_are_in_the_kept_text(tmp_path: Path) -> None:

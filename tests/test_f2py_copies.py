@@ -11,7 +11,7 @@ import pytest
 import pysph_iad.driver as driver
 from helpers import clustered_state, lattice_state, solver
 from pysph_iad import _core
-from pysph_iad.config import config_from_text
+from pysph_iad.loader import config_from_text
 from pysph_iad.integrator import kdk_step
 from pysph_iad.kernels import Kernel
 

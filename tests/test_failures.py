@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import pysph_iad.driver as driver
-from pysph_iad.config import config_from_text
+from pysph_iad.loader import config_from_text
 from pysph_iad.errors import RuntimeFailure
 from pysph_iad.hydro import HydroSolver
 from pysph_iad.integrator import kdk_step
-from pysph_iad.snapshot import read_snapshot
+from pysph_iad.io.snapshot import read_snapshot
 
 NML = """&run scene='sedov' t_end=0.1 {run} /
 &sph nb=50 /

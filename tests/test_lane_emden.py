@@ -1,4 +1,4 @@
-"""Checks of pysph_iad.lane_emden against tabulated constants, analytic cases and the physics.
+"""Checks of pysph_iad.reference.lane_emden against tabulated constants, analytic cases and the physics.
 
 Reference constants (xi_1, -xi_1^2 theta'(xi_1), rho_c/rho_mean), Chandrasekhar (1939),
 "An Introduction to the Study of Stellar Structure", Table 4 (reproduced by Horedt 2004):
@@ -23,7 +23,7 @@ import math
 import numpy as np
 import pytest
 
-from pysph_iad.lane_emden import MSUN_CGS, Polytrope, solve_lane_emden
+from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope, solve_lane_emden
 
 TABLE = [  # n, xi_1, omega, rho_c/rho_mean, as quoted (the number of decimals matters)
     (1.5, "3.65375", "2.71406", "5.99071"),

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from pysph_iad.config import config_from_text
-from pysph_iad.diagnostics import COLUMNS
+from pysph_iad.loader import config_from_text
+from pysph_iad.io.diagnostics import COLUMNS
 from pysph_iad.plots import plot_diagnostics, plot_run, plot_snapshot
-from pysph_iad.sedov_exact import SedovSolution
-from pysph_iad.snapshot import write_snapshot
+from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.io.snapshot import write_snapshot
 from pysph_iad.state import ParticleState
 
 GAMMA = 5.0 / 3.0

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pysph_iad.config import config_from_text, load_config
-from pysph_iad.diagnostics import read_diagnostics, read_series
+from pysph_iad.loader import config_from_text, load_config
+from pysph_iad.io.diagnostics import read_diagnostics, read_series
 from pysph_iad.driver import make_solver, run
 from pysph_iad.errors import ConfigError
 from pysph_iad.integrator import kdk_step
 from pysph_iad.scenes import polytrope as pt
-from pysph_iad.snapshot import read_snapshot
+from pysph_iad.io.snapshot import read_snapshot
 
 ROOT = Path(__file__).resolve().parents[1]
 N15 = ROOT / "inputs" / "polytrope_n1.5.nml"
@@ -196,7 +196,7 @@ def test_barotropic_eos_keeps_u_on_the_adiabat() -> None:
 
 
 def test_study_writes_table2_and_figures(tmp_path: Path) -> None:
-    from pysph_iad.polytrope_study import study
+    from pysph_iad.studies.polytrope import study
 
     out = study(tmp_path, stars=(1.5,), schemes=("iad0", "std", "iad0_vector"), particles=400,
                 quick=True, fraction=0.01, relax="tangential", log=lambda *_: None)

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pysph_iad.diagnostics import read_diagnostics
-from pysph_iad.polytrope_study import case_dir, run_case
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.studies.polytrope import case_dir, run_case
 
 pytestmark = pytest.mark.validation
 

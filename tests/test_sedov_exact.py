@@ -1,4 +1,4 @@
-"""Physics checks of pysph_iad.sedov_exact against published constants and conservation laws.
+"""Physics checks of pysph_iad.reference.sedov_exact against published constants and conservation laws.
 
 Published reference values (Kamm & Timmes 2007, LA-UR-07-2849, "standard" gamma = 1.4 cases, as
 shipped with LANL ExactPack): E0 = 0.851072 (spherical), 0.311357 (cylindrical), 0.0673185
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from pysph_iad.sedov_exact import SedovSolution
+from pysph_iad.reference.sedov_exact import SedovSolution
 
 GAMMAS = [1.1, 1.4, 5.0 / 3.0, 2.0, 3.0]
 NDIMS = [1, 2, 3]

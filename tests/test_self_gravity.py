@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pysph_iad.config import config_from_text
-from pysph_iad.diagnostics import conserved
+from pysph_iad.loader import config_from_text
+from pysph_iad.io.diagnostics import conserved
 from pysph_iad.errors import ConfigError
 from pysph_iad.hydro import Domain, HydroParams, HydroSolver
 from pysph_iad.integrator import kdk_step
 from pysph_iad.kernels import Kernel, eta_from_nb
-from pysph_iad.lattice import cubic
+from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
 
 

@@ -13,7 +13,7 @@ import pytest
 
 import pysph_iad
 from pysph_iad.errors import SnapshotError
-from pysph_iad.snapshot import latest_snapshot, read_snapshot, snapshot_name, write_snapshot
+from pysph_iad.io.snapshot import latest_snapshot, read_snapshot, snapshot_name, write_snapshot
 from pysph_iad.state import RESTART_FIELDS, ParticleState
 
 ALL_FIELDS = (*RESTART_FIELDS, "pressure", "cs", "nneigh", "iad_fallback")
@@ -172,7 +172,7 @@ def test_killed_writer_keeps_previous_snapshot(tmp_path: Path) -> None:
     script = textwrap.dedent(f"""
         import os, h5py, numpy as np
         from pysph_iad.state import ParticleState
-        from pysph_iad.snapshot import write_snapshot
+        from pysph_iad.io.snapshot import write_snapshot
         real, calls = h5py.Group.create_dataset, []
         def dying(self, *a, **k):
             calls.append(1)

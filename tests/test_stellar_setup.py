@@ -1,4 +1,4 @@
-"""Checks of pysph_iad.stellar_setup: equal-mass stars by stretched lattice and random sampling.
+"""Checks of pysph_iad.setup.stellar_setup: equal-mass stars by stretched lattice and random sampling.
 
 Measured (n = 3/2 star; the Kolmogorov-Smirnov distance D of the cumulative mass profile is
 independent of the profile, since the radial maps are monotone):
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from pysph_iad.lane_emden import MSUN_CGS, Polytrope
-from pysph_iad.stellar_setup import (RadialProfile, mass_profile_deviation,
+from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
+from pysph_iad.setup.stellar_setup import (RadialProfile, mass_profile_deviation,
                                      polytrope_internal_energy, random_sampling, smoothing_lengths,
                                      stretched_grid, to_state)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from pysph_iad.driver import run
-from pysph_iad.thermal_wave_study import case_config
+from pysph_iad.studies.thermal_wave import case_config
 
 pytestmark = pytest.mark.validation
 

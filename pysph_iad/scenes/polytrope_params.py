@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pysph_iad.config import param
-from pysph_iad.scenes import register_scene_params
+from pysph_iad.namelist import param
+from pysph_iad.groups import register_scene_params
 
 
 @dataclass(frozen=True, kw_only=True)

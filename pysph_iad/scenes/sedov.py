@@ -3,7 +3,7 @@
 The common set-up of other codes (Phantom, SWIFT, SPH-EXA), so that figures compare: a lattice
 of equal-mass particles at rho0 with a negligible ambient pressure, the energy E deposited in
 the central particles with a kernel (or Gaussian) profile. The exact solution is our own
-similarity solver (pysph_iad.sedov_exact).
+similarity solver (pysph_iad.reference.sedov_exact).
 """
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Config
-from ..kernels import Kernel, eta_from_nb
-from ..lattice import close_packed, cubic
-from ..sedov_exact import SedovSolution
-from ..state import ParticleState
+from pysph_iad.config import Config
+from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.setup.lattice import close_packed, cubic
+from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.state import ParticleState
 
 
 def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:

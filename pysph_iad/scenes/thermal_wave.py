@@ -32,11 +32,11 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import ConvexHull, Voronoi
 
-from ..config import Config
-from ..hydro import SLACK, Domain, HydroParams, HydroSolver
-from ..kernels import Kernel, eta_from_nb
-from ..lattice import cubic
-from ..state import ParticleState
+from pysph_iad.config import Config
+from pysph_iad.hydro import SLACK, Domain, HydroParams, HydroSolver
+from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.setup.lattice import cubic
+from pysph_iad.state import ParticleState
 
 
 def diffusivity(cfg: Config) -> float:

@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import config_from_text
-from .diagnostics import read_diagnostics
-from .errors import PysphError
-from .sedov_exact import SedovSolution
-from .snapshot import latest_snapshot, read_snapshot
+from pysph_iad.loader import config_from_text
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.errors import PysphError
+from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
 
 
 def summarise(run_dir: Path) -> dict:
@@ -33,7 +33,7 @@ def summarise(run_dir: Path) -> dict:
            "scheme": cfg.sph.scheme, "n": state.n, "steps": int(diag["step"][-1]),
            "wall": float(diag["wall"][-1]), "energy_drift": float(np.max(np.abs(e - e[0])) / abs(e[0]))}
     if cfg.run.scene == "sedov":
-        from .scenes.sedov import measure
+        from pysph_iad.scenes.sedov import measure
         out.update(measure(cfg, state))
     return out
 

@@ -24,9 +24,9 @@ from typing import Any
 import h5py
 import numpy as np
 
-from . import __version__
-from .errors import SnapshotError
-from .state import ParticleState
+from pysph_iad import __version__
+from pysph_iad.errors import SnapshotError
+from pysph_iad.state import ParticleState
 
 # (state attribute, dataset name, dtype on disk (None: keep the array's own), per-particle
 # shape, required on read).  Required = what an exact restart cannot do without.

@@ -30,13 +30,14 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import Config, load_config
-from .driver import run
-from .errors import PysphError
-from .scenes import thermal_wave as tw
-from .snapshot import read_snapshot
+from pysph_iad.config import Config
+from pysph_iad.loader import load_config
+from pysph_iad.driver import run
+from pysph_iad.errors import PysphError
+from pysph_iad.scenes import thermal_wave as tw
+from pysph_iad.io.snapshot import read_snapshot
 
-INPUTS = Path(__file__).resolve().parents[1] / "inputs"
+INPUTS = Path(__file__).resolve().parents[2] / "inputs"
 NAMELISTS = {"lattice": "thermal_wave.nml", "perturbed": "thermal_wave_perturbed.nml"}
 FIGURES = {"lattice": "thermal_wave_fig15_lattice.png", "perturbed": "thermal_wave_fig16_perturbed.png"}
 SCHEMES = ("std", "iad0")

@@ -1,6 +1,6 @@
 """Damped relaxation of a particle set towards equilibrium (before a star is evolved freely).
 
-The set-ups of :mod:`pysph_iad.stellar_setup` put every particle at the right radius but leave
+The set-ups of :mod:`pysph_iad.setup.stellar_setup` put every particle at the right radius but leave
 particle-scale noise in the angular arrangement.  Section 3.2 of the paper removes it by a
 *non-radial* relaxation: the particles move under the SPH forces with the radial components of
 velocity and acceleration removed, so each stays at its distance from the centre (and the
@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .state import ParticleState
+from pysph_iad.state import ParticleState
 
 __all__ = ["RelaxationResult", "relax", "residual"]
 

@@ -3,7 +3,7 @@
 Two ways to place N particles of mass M/N so that their cumulative mass follows m(r)/M:
 
 * :func:`stretched_grid` (Herant 1992): cut a sphere out of a uniform lattice (cubic or
-  face-centred cubic from :mod:`pysph_iad.lattice`) and move every point radially, keeping its
+  face-centred cubic from :mod:`pysph_iad.setup.lattice`) and move every point radially, keeping its
   direction, from lattice radius r0 to the radius r where m(r)/M = (r0/R0)^3, the lattice's
   enclosed volume fraction.  Locally the lattice is stretched, not shuffled, so the radial
   profile is almost noise-free and the set keeps the lattice's inversion symmetry (centre of
@@ -25,16 +25,16 @@ from typing import Protocol
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from .lane_emden import Polytrope
-from .lattice import close_packed, cubic
-from .state import ParticleState
+from pysph_iad.reference.lane_emden import Polytrope
+from pysph_iad.setup.lattice import close_packed, cubic
+from pysph_iad.state import ParticleState
 
 __all__ = ["RadialProfile", "StarProfile", "StarSetup", "stretched_grid", "random_sampling",
            "smoothing_lengths", "polytrope_internal_energy", "mass_profile_deviation", "to_state"]
 
 
 class StarProfile(Protocol):
-    """What the set-ups need of a star; :class:`pysph_iad.lane_emden.Polytrope` provides it."""
+    """What the set-ups need of a star; :class:`pysph_iad.reference.lane_emden.Polytrope` provides it."""
 
     mass: float
     radius: float
@@ -222,7 +222,7 @@ def random_sampling(profile: StarProfile, n: int, seed: int = 0, n_shells: int |
 
 
 def polytrope_internal_energy(poly: Polytrope, pos: np.ndarray, gamma: float | None = None) -> np.ndarray:
-    """u = P/((gamma - 1) rho) of a :class:`~pysph_iad.lane_emden.Polytrope` at the particles'
+    """u = P/((gamma - 1) rho) of a :class:`~pysph_iad.reference.lane_emden.Polytrope` at the particles'
     radii (gamma defaults to 1 + 1/n); with ideal-gas gamma this puts the star in equilibrium."""
     r = np.sqrt(np.einsum("ij,ij->i", pos, pos))
     return poly.specific_internal_energy(r, gamma)

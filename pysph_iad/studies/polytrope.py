@@ -30,14 +30,15 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import Config, load_config
-from .diagnostics import read_diagnostics, read_series
-from .driver import run
-from .errors import PysphError
-from .scenes import polytrope as polytrope_scene
-from .snapshot import latest_snapshot, read_snapshot
+from pysph_iad.config import Config
+from pysph_iad.loader import load_config
+from pysph_iad.io.diagnostics import read_diagnostics, read_series
+from pysph_iad.driver import run
+from pysph_iad.errors import PysphError
+from pysph_iad.scenes import polytrope as polytrope_scene
+from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
 
-INPUTS = Path(__file__).resolve().parents[1] / "inputs"
+INPUTS = Path(__file__).resolve().parents[2] / "inputs"
 NAMELISTS = {1.5: "polytrope_n1.5.nml", 2.5: "polytrope_n2.5.nml"}
 SCHEMES = ("iad0", "std", "iad0_vector")
 MODEL = {(1.5, "iad0"): "E1", (1.5, "std"): "E2", (1.5, "iad0_vector"): "E3",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .state import ParticleState
+from pysph_iad.state import ParticleState
 
 COLUMNS = ("step", "time", "dt", "dt_criterion", "e_kin", "e_int", "e_pot", "e_tot", "px", "py", "pz",
            "lx", "ly", "lz", "com_x", "com_y", "com_z", "nneigh_min", "nneigh_mean",

@@ -1,0 +1,92 @@
+"""Namelist text -> a validated :class:`~pysph_iad.config.Config`: the core groups and the
+scene's group joined, every problem reported together, before any work.
+
+The one module that sees both the core schema (:mod:`pysph_iad.config`) and the scenes
+(importing :mod:`pysph_iad.scenes` registers the built-in scenes' groups), so that neither of
+them imports the other.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import f90nml
+
+import pysph_iad.scenes  # noqa: F401  (registers the built-in scenes' parameter groups)
+from pysph_iad.config import CORE_GROUPS, Config, DomainConfig, RunConfig
+from pysph_iad.errors import ConfigError
+from pysph_iad.groups import scene_registry
+from pysph_iad.namelist import (Overrides, _build, _did_you_mean, _peek, _Problems, _show,
+                                _split_groups, group_markdown, group_text, parse_text, read_text)
+
+
+def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
+                   overrides: Overrides | None) -> Config:
+    problems = _Problems()
+    problems.overridden = {(g.lower(), k.lower()) for g, kv in (overrides or {}).items()
+                           for k in kv}
+    if not nml and not overrides:  # not a namelist at all: the missing-key cascade would be noise
+        raise ConfigError(path, None, None, "no namelist group found (expected &run ... /)")
+    groups = _split_groups(nml, problems)
+    for g, kv in (overrides or {}).items():
+        groups.setdefault(g.lower(), {}).update({k.lower(): v for k, v in kv.items()})
+    ndim = _peek(DomainConfig, "ndim", groups.get("domain", {}))
+    scene_name = _peek(RunConfig, "scene", groups.get("run", {}))
+    built = {g: _build(cls, g, groups.get(g, {}), ndim, problems)
+             for g, cls in CORE_GROUPS.items()}
+    registry = scene_registry()
+    for g in groups:
+        if g in CORE_GROUPS or g == scene_name:
+            continue
+        if g in registry:
+            problems.add(g, None, f"group belongs to scene '{g}' and is only valid with &run "
+                         f"scene = '{g}'" + (f", not '{scene_name}'" if scene_name else ""))
+        else:
+            valid = [*CORE_GROUPS, *([scene_name] if scene_name else [])]
+            problems.add(g, None, "unknown group" + (_did_you_mean(g, [*valid, *registry])
+                                                     or f"; valid groups: {', '.join(valid)}"))
+    scene = (_build(registry[scene_name], scene_name, groups.get(scene_name, {}), ndim, problems)
+             if scene_name else None)
+    if built["run"] is not None and built["conduction"] is not None \
+            and built["run"].evolve == "energy_only" and not built["conduction"].enabled:
+        problems.add("run", "evolve", "'energy_only' evolves u by conduction alone: set "
+                     "&conduction enabled = .true. (and kappa > 0)")
+    if built["gravity"] is not None and built["domain"] is not None \
+            and built["gravity"].enabled and any(built["domain"].periodic[:built["domain"].ndim]):
+        problems.add("gravity", "enabled", "self-gravity needs an open box: set &domain periodic "
+                     "= .false. on every axis")
+    if problems:
+        raise problems.error(path)
+    cfg = Config(**built, scene=scene, path=path, text=text)
+    if overrides:
+        # the text kept (snapshots store it) must be what runs: the overridden values
+        # included, so regenerate it rather than keep the file's
+        note = "".join(f"! overridden: &{g} {k} = {_show(v)}\n"
+                       for g, kv in overrides.items() for k, v in kv.items())
+        cfg = dataclasses.replace(cfg, text=f"! from {path}\n{note}\n" + config_to_namelist_text(cfg))
+    return cfg
+
+
+def config_from_text(text: str, path: str = "<string>",
+                     overrides: Overrides | None = None) -> Config:
+    """Parse and validate namelist text; ``path`` only names it in error messages."""
+    return _from_namelist(parse_text(text, path), path, text, overrides)
+
+
+def load_config(path: str | os.PathLike[str], overrides: Overrides | None = None) -> Config:
+    """Read and validate a namelist file; ``overrides`` ({group: {key: value}}) win over it."""
+    p = os.fspath(path)
+    return config_from_text(read_text(p), p, overrides)
+
+
+def config_to_namelist_text(cfg: Config) -> str:
+    """Every key of every group, its doc as a comment; loading the text gives ``cfg`` back."""
+    return "\n\n".join(group_text(g, obj) for g, obj in cfg.groups().items()) + "\n"
+
+
+def keys_markdown() -> str:
+    """One markdown table per group (scene groups last), for the README."""
+    out: list[str] = []
+    for g, cls in [*CORE_GROUPS.items(), *sorted(scene_registry().items())]:
+        out += group_markdown(g, cls, "" if g in CORE_GROUPS else f" (only with `scene = '{g}'`)")
+    return "\n".join(out)
