@@ -4,7 +4,7 @@ What is measured
 ----------------
 The particles are a Plummer sphere (scale radius 1, cut at r = 10: centrally condensed,
 as the paper's stellar-core benchmark), equal masses summing to 1, G = 1, with SPH
-smoothing lengths (sinc kernel n = 5, nb = 100, solved by HydroSolver.density) as the
+smoothing lengths (sinc kernel n = 5, nb = 100, solved by NeighbourSearch.density) as the
 adaptive softening. One evaluation = ``Gravity.tree`` (octree build, moments and the group
 walk with its defaults, leafsize 8 and groupsize 16, all in Fortran) or ``Gravity.direct``
 (O(N^2)); the softening correction term (an SPH-neighbour loop) is not included.
@@ -49,13 +49,14 @@ def plummer(n: int, seed: int) -> np.ndarray:
 
 
 def sph_h(pos: np.ndarray, kernel) -> np.ndarray:
-    from pysph_iad.hydro import Domain, HydroParams, HydroSolver
+    from pysph_iad.kernels import eta_from_nb
+    from pysph_iad.neighbours import Domain, NeighbourSearch
     from pysph_iad.state import ParticleState
     n = pos.shape[0]
     st = ParticleState(pos=pos.copy(), vel=np.zeros((n, 3)), mass=np.full(n, 1.0 / n), u=np.zeros(n),
                        h=np.full(n, 2.0 * n ** (-1.0 / 3.0)), ids=np.arange(n))
-    s = HydroSolver(kernel, Domain.make(3, [-11.0] * 3, [11.0] * 3, [False] * 3), HydroParams(nb=NB))
-    s.build_tree(st)
+    s = NeighbourSearch(kernel, Domain.make(3, [-11.0] * 3, [11.0] * 3, [False] * 3), eta_from_nb(NB, 3), 1e-5)
+    s.sort(st)
     if s.density(st):
         raise RuntimeError("h did not converge")
     h = np.empty(n)
@@ -196,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="N = 5000 table; sizes 1e4, 3e4")
     ap.add_argument("--json", type=Path, default=HERE / "results" / "bench_gravity.json")
     a = ap.parse_args(argv)
-    from pysph_iad.hydro import set_threads
+    from pysph_iad.step import set_threads
     from pysph_iad.kernels import Kernel
     threads = set_threads(a.threads)
     kernel = Kernel.build("sinc", 5.0, 3)

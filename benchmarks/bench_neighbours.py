@@ -1,6 +1,6 @@
 """Neighbour search under a density contrast of 1e4 against a uniform set of the same size.
 
-Times the tree build, the neighbour lists and the density/h solve (HydroSolver phases, one
+Times the tree build, the neighbour lists and the density/h solve (NeighbourSearch phases, one
 warm-up evaluation first) for N particles (default 2e5) on (a) a jittered cubic lattice in a
 periodic box and (b) an open set whose dense core (half the particles inside r < 0.01) sits
 in a uniform halo, so that the density spans more than 1e4 (printed). A fixed cell grid
@@ -23,16 +23,17 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from helpers import clustered_state, lattice_state, solver  # noqa: E402
 
-from pysph_iad.hydro import SLACK, set_threads  # noqa: E402
+from pysph_iad.neighbours import SLACK  # noqa: E402
+from pysph_iad.step import set_threads  # noqa: E402
 
 
 def time_phases(s, state, repeat: int) -> dict[str, float]:
     s.compute(state)  # warm-up: converges h, sizes the lists
     out: dict[str, list[float]] = {"tree": [], "lists": [], "density": []}
     for _ in range(repeat):
-        t0 = time.perf_counter(); s.build_tree(state); t1 = time.perf_counter()
-        s.neighbour_lists(state, SLACK); t2 = time.perf_counter()
-        s.density(state, use_lists=True); t3 = time.perf_counter()
+        t0 = time.perf_counter(); s.search.sort(state); t1 = time.perf_counter()
+        s.search.lists(state, SLACK); t2 = time.perf_counter()
+        s.search.density(state, use_lists=True); t3 = time.perf_counter()
         out["tree"].append(t1 - t0); out["lists"].append(t2 - t1); out["density"].append(t3 - t2)
     return {k: statistics.median(v) / state.n * 1e6 for k, v in out.items()}
 

@@ -1,8 +1,8 @@
-"""Wall-clock cost and peak memory of one full hydro step (HydroSolver.compute).
+"""Wall-clock cost and peak memory of one full hydro step (Step.compute).
 
 What is measured
 ----------------
-One call of ``HydroSolver.compute`` = tree build (including reordering the particle arrays
+One call of ``Step.compute`` = tree build (including reordering the particle arrays
 into tree order), density and h iteration, neighbour lists, EOS, IAD0 coefficients (iad0
 only), momentum and energy equations, and the time-step criteria. The set-up is a 3D
 periodic unit box holding an ``nside^3`` cubic lattice jittered by up to 0.2 spacing, with
@@ -60,7 +60,7 @@ def _maxrss_bytes() -> int:
 
 def child_baseline() -> dict[str, Any]:
     import numpy  # noqa: F401
-    import pysph_iad.hydro  # noqa: F401
+    import pysph_iad.step  # noqa: F401
     import pysph_iad.kernels  # noqa: F401
     import pysph_iad.setup.lattice  # noqa: F401
     return {"maxrss": _maxrss_bytes()}
@@ -68,8 +68,10 @@ def child_baseline() -> dict[str, Any]:
 
 def child_run(nside: int, threads: int, scheme: str, repeat: int, seed: int = 0) -> dict[str, Any]:
     import numpy as np
-    from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
-    from pysph_iad.kernels import Kernel, eta_from_nb
+    sys.path.insert(0, str(HERE.parent / "tests"))
+    from helpers import solver as make_step
+    from pysph_iad.kernels import eta_from_nb
+    from pysph_iad.step import set_threads
     from pysph_iad.setup.lattice import cubic
     from pysph_iad.state import ParticleState
 
@@ -85,8 +87,7 @@ def child_run(nside: int, threads: int, scheme: str, repeat: int, seed: int = 0)
     state = ParticleState(pos=pos, vel=vel, mass=np.full(n, 1.0 / n), u=1.0 + rng.random(n),
                           h=np.full(n, eta_from_nb(nb, 3) / nside), ids=np.arange(n))
     del pos, vel
-    solver = HydroSolver(Kernel.build("sinc", 5.0, 3), Domain.make(3, lo, hi, [True] * 3),
-                         HydroParams(scheme=scheme, nb=nb, eos_params=(5.0 / 3.0, 0.0, 0.0, 0.0)))
+    solver = make_step(3, scheme=scheme, nb=nb)   # box [-0.5, 0.5]^3, periodic, sinc n = 5
     setup_rss = _maxrss_bytes()
     totals: list[float] = []
     phases: dict[str, list[float]] = {k: [] for k in (*PHASES, "other")}
@@ -94,7 +95,7 @@ def child_run(nside: int, threads: int, scheme: str, repeat: int, seed: int = 0)
     cpu = 0.0
     for step in range(repeat + 1):
         c0, t0 = time.process_time(), time.perf_counter()
-        report, _ = solver.compute(state)
+        report = solver.compute(state)
         dt = time.perf_counter() - t0
         if step == 0:
             continue  # warm-up
@@ -219,7 +220,7 @@ def plot(runs: list[dict[str, Any]], path: Path) -> None:
     ax.set_xscale("log")
     ax.set_xlabel("N particles")
     ax.set_ylabel("us / particle / step")
-    ax.set_title("HydroSolver.compute, 3D, nb = 100, sinc n = 5")
+    ax.set_title("Step.compute, 3D, nb = 100, sinc n = 5")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -14,33 +14,16 @@ from pysph_iad.config import Config
 from pysph_iad.loader import config_to_namelist_text
 from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
 from pysph_iad.errors import PysphError, RuntimeFailure
-from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
 from pysph_iad.integrator import kdk_step, unphysical
-from pysph_iad.kernels import Kernel
 from pysph_iad.io.snapshot import read_snapshot, snapshot_name, write_snapshot
 from pysph_iad.state import ParticleState
+from pysph_iad.step import Step, set_threads
 
 
 def scene_module(name: str):
     """pysph_iad.scenes.<name>: setup(cfg, outdir) -> ParticleState, optional report(cfg, state,
     outdir) and monitor (see SceneMonitor)."""
     return importlib.import_module(f"pysph_iad.scenes.{name}")
-
-
-def make_solver(cfg: Config) -> HydroSolver:
-    d = cfg.domain
-    kernel = Kernel.build(cfg.sph.kernel, cfg.sph.kernel_index, d.ndim, cfg.sph.ntab)
-    domain = Domain.make(d.ndim, d.box_lo, d.box_hi, d.periodic)
-    params = HydroParams(
-        scheme=cfg.sph.scheme, nb=cfg.sph.nb, h_tol=cfg.sph.h_tol, beta0=cfg.sph.beta0,
-        iad_cond_min=cfg.sph.iad_cond_min, alpha=cfg.viscosity.alpha, beta=cfg.viscosity.beta,
-        eos=cfg.eos.kind, eos_params=(cfg.eos.gamma, cfg.eos.k_polytrope, 0.0, 0.0), courant=cfg.timestep.courant,
-        force=cfg.timestep.force, energy=cfg.timestep.energy,
-        conduction=cfg.conduction.enabled, kappa=cfg.conduction.kappa, c_v=cfg.conduction.c_v,
-        conduction_courant=cfg.conduction.courant, evolve=cfg.run.evolve,
-        gravity=cfg.gravity.enabled, grav_G=cfg.gravity.gconst, grav_theta=cfg.gravity.theta,
-        grav_quadrupole=cfg.gravity.quadrupole, grav_correction=cfg.gravity.correction)
-    return HydroSolver(kernel, domain, params)
 
 
 class SceneMonitor:
@@ -81,7 +64,7 @@ class Run:
         self.cfg = cfg
         self.outdir = Path(output_dir) if output_dir is not None else cfg.output_dir
         self.quiet = quiet
-        self.solver = make_solver(cfg)
+        self.step = Step.from_config(cfg)
         self.snapshots: list[Path] = []
         self.written_step: int | None = None  # step of the newest regular snapshot
         self.criterion = "courant"            # what limits state.dt (stored in snapshots)
@@ -108,7 +91,7 @@ class Run:
         # the start state first: a missing or broken restart file must not leave an empty
         # output folder behind
         if restart is not None:
-            state, meta = read_snapshot(restart)
+            state, meta = read_snapshot(restart, self.step.fields)
             snap_index = int(meta.meta.get("SnapshotIndex", 0)) + 1
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
             self.outdir.mkdir(parents=True, exist_ok=True)
@@ -121,13 +104,13 @@ class Run:
             self.outdir.mkdir(parents=True, exist_ok=True)
             diag = DiagnosticsFile(self.outdir / "diagnostics.csv")
             monitor = SceneMonitor.open(cfg, self.outdir)
-        if 2.0 * state.h.max() >= 0.5 * np.min([self.solver.domain.boxsize[k] for k in range(cfg.domain.ndim)
-                                                if self.solver.domain.periodic[k]] or [np.inf]):
+        if 2.0 * state.h.max() >= 0.5 * np.min([self.step.domain.boxsize[k] for k in range(cfg.domain.ndim)
+                                                if self.step.domain.periodic[k]] or [np.inf]):
             raise RuntimeFailure("the initial smoothing length is too large for the periodic box "
                                  "(need 2h < L/2): use more particles or fewer neighbours")
         t_wall0 = time.perf_counter()
         if not state.forces_valid:
-            report, _ = self.solver.compute(state)
+            report = self.step.compute(state)
             state.dt = report.dt
             self.criterion = report.dt_criterion
             diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0)
@@ -157,7 +140,7 @@ class Run:
             if t_end - state.time < dt:
                 dt, why = t_end - state.time, "t_end"
             try:
-                new, report = kdk_step(state, self.solver, dt)
+                new, report = kdk_step(state, self.step, dt)
             except RuntimeFailure as exc:
                 self.fail(state, snap_index, str(exc))
             bad = unphysical(new)

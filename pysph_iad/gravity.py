@@ -2,7 +2,7 @@
 
 The work runs in Fortran (``fortran/gravity.f90``, its header documents the method and the
 choice of softening). This module owns the arrays: positions are C-ordered ``(N, 3)`` and
-are passed transposed, as in :mod:`pysph_iad.hydro`, so nothing is copied. The octree is
+are passed transposed, as everywhere on the f2py boundary, so nothing is copied. The octree is
 built afresh inside each call, for the particles in whatever order they come, so there is
 no tree state to keep consistent with the hydro tree.
 
@@ -117,7 +117,7 @@ class Gravity:
                    omega: np.ndarray, noff: np.ndarray, nnb: np.ndarray,
                    nlist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The adaptive-softening correction acceleration (N, 3) and zeta (N,), from the SPH
-        neighbour lists (HydroSolver.noff, nnb, nlist: exact symmetric lists, same particle
+        neighbour lists (NeighbourSearch.noff, nnb, nlist: exact symmetric lists, same particle
         order), rho and Omega; requires h = eta (m/rho)^(1/3) as the density pass solves."""
         pos = np.ascontiguousarray(pos, dtype=np.float64)
         acc = np.zeros_like(pos)
@@ -126,12 +126,6 @@ class Gravity:
             _core.gravity_correction(pos.T, mass, h, rho, omega, noff, nnb, nlist, self.kernel.table,
                                      self.table, self.G, acc.T, zeta)
         return acc, zeta
-
-    def correction_from_solver(self, state, solver) -> tuple[np.ndarray, np.ndarray]:
-        """correction() for a ParticleState right after HydroSolver.compute(state) (or after
-        its density pass and exact neighbour_lists), whose lists and fields it reads."""
-        return self.correction(state.pos, state.mass, state.h, state.rho, state.omega,
-                               solver.noff, solver.nnb, solver.nlist)
 
     # --- the softening law itself ---------------------------------------------------------
     def softened(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

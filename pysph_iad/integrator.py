@@ -2,43 +2,46 @@
 
 v^{n+1/2} = v^n + dt/2 a^n; x^{n+1} = x^n + dt v^{n+1/2}; forces at x^{n+1} with the
 predicted v* = v^{n+1/2} + dt/2 a^n (and u likewise), then v^{n+1} = v^{n+1/2} + dt/2 a^{n+1}.
+During the step ``state.vel`` and ``state.u`` hold the half-step values and
+``state.vel_pred``/``state.u_pred`` the predicted ones the forces are evaluated with: all
+fields of the state, so they follow the tree-order permutation with everything else.
 Each step builds a new state, so the state before a failed step survives intact (the driver
 writes it as the last good snapshot).
-With the solver's evolve = 'energy_only' the particles are held where they are (positions and
-velocities copied, not drifted): only u is advanced, by the same predictor-corrector.
+When no term of the step moves the particles (conduction alone), they are held where they
+are (positions and velocities copied, not drifted): only u is advanced, by the same
+predictor-corrector.
 """
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 
 from pysph_iad.errors import RuntimeFailure
-from pysph_iad.hydro import ForceReport, HydroSolver
 from pysph_iad.state import ParticleState
+from pysph_iad.step import ForceReport, Step
 
 
-def kdk_step(state: ParticleState, solver: HydroSolver, dt: float) -> tuple[ParticleState, ForceReport]:
-    frozen = solver.params.evolve == "energy_only"
-    vhalf = state.vel.copy() if frozen else state.vel + (0.5 * dt) * state.acc
+def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState, ForceReport]:
+    moving = step.moves_particles
+    vhalf = state.vel + (0.5 * dt) * state.acc if moving else state.vel.copy()
     uhalf = state.u + (0.5 * dt) * state.dudt
-    new = dataclasses.replace(
-        state,
-        pos=state.pos.copy() if frozen else solver.domain.wrap(state.pos + dt * vhalf),
-        vel=vhalf.copy() if frozen else vhalf + (0.5 * dt) * state.acc,
-        u=uhalf + (0.5 * dt) * state.dudt,
-        h=state.h.copy(), mass=state.mass.copy(), ids=state.ids.copy(),
-        acc=np.zeros_like(state.acc), dudt=np.zeros_like(state.dudt), rho=np.zeros_like(state.rho),
-        omega=np.ones_like(state.omega), pressure=np.zeros_like(state.pressure),
-        cs=np.zeros_like(state.cs), nneigh=np.zeros_like(state.nneigh),
-        iad_fallback=np.zeros_like(state.iad_fallback), phi=np.zeros_like(state.phi),
-        forces_valid=False,
-        time=state.time + dt, step=state.step + 1,
+    new = state.replace(
+        pos=step.domain.wrap(state.pos + dt * vhalf) if moving else state.pos.copy(),
+        vel=vhalf,
+        vel_pred=vhalf + (0.5 * dt) * state.acc if moving else vhalf.copy(),
+        u=uhalf,
+        u_pred=uhalf + (0.5 * dt) * state.dudt,
+        time=state.time + dt, step=state.step + 1, forces_valid=False,
     )
-    report, (vhalf, uhalf) = solver.compute(new, (vhalf, uhalf))
-    new.vel = vhalf if frozen else vhalf + (0.5 * dt) * new.acc
-    if not solver.barotropic:     # (a barotropic EOS has set u from the new rho)
-        new.u = uhalf + (0.5 * dt) * new.dudt
+    for name in ("acc", "dudt", "rho", "pressure", "cs", "nneigh", "iad_fallback", "phi"):
+        getattr(new, name)[:] = 0
+    new.omega[:] = 1.0
+    report = step.compute(new, predicted=True)
+    if moving:
+        new.vel = new.vel + (0.5 * dt) * new.acc
+    if step.eos.barotropic:       # the EOS has set u from the new rho
+        new.u = new.u_pred
+    else:
+        new.u = new.u + (0.5 * dt) * new.dudt
     bad = unphysical(new)
     if bad:  # the final kick comes after the force evaluation's own checks
         raise RuntimeFailure(f"{bad}; the time step may be too long")

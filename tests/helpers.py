@@ -3,10 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from pysph_iad.hydro import Domain, HydroParams, HydroSolver
-from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.config import Config
+from pysph_iad.kernels import eta_from_nb
+from pysph_iad.loader import config_from_text
+from pysph_iad.neighbours import Domain
 from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
+from pysph_iad.step import Step
 
 
 def box(ndim: int, periodic: bool = True) -> Domain:
@@ -41,10 +44,21 @@ def clustered_state(n: int, seed: int = 0, contrast: float = 1e4) -> ParticleSta
                          h=np.full(n, 0.05), ids=np.arange(n))
 
 
+def config(ndim: int, scheme: str = "iad0", periodic: bool = True, nb: float = 100.0,
+           kernel: str = "sinc", index: float = 5.0, **groups: dict) -> Config:
+    """A run configuration for a box [-0.5, 0.5]^ndim (scene 'sedov' as a placeholder: the
+    step never reads the scene), with &sph scheme, nb, kernel and index, and any other group's
+    keys given as ``group={key: value}`` (e.g. ``conduction={'enabled': True, 'kappa': 2.0}``)."""
+    sph = {"scheme": scheme, "nb": nb, "kernel": kernel, "kernel_index": index, **groups.pop("sph", {})}
+    domain = {"ndim": ndim, "periodic": [periodic] * 3, **groups.pop("domain", {})}
+    return config_from_text("&run scene = 'sedov', t_end = 1 /",
+                            overrides={"sph": sph, "domain": domain, **groups})
+
+
 def solver(ndim: int, scheme: str = "iad0", periodic: bool = True, nb: float = 100.0,
-           kernel: str = "sinc", index: float = 5.0, **kw) -> HydroSolver:
-    return HydroSolver(Kernel.build(kernel, index, ndim), box(ndim, periodic),
-                       HydroParams(scheme=scheme, nb=nb, eos_params=(5.0 / 3.0, 0, 0, 0), **kw))
+           kernel: str = "sinc", index: float = 5.0, **groups: dict) -> Step:
+    """The step of :func:`config` (built the way a run builds it: from its configuration)."""
+    return Step.from_config(config(ndim, scheme, periodic, nb, kernel, index, **groups))
 
 
 def brute_force_pairs(pos: np.ndarray, h: np.ndarray, dom: Domain) -> list[set[int]]:

@@ -15,40 +15,39 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import box, clustered_state, lattice_state
+from helpers import clustered_state, lattice_state, solver
 from pysph_iad import _core
 from pysph_iad.config import ConductionConfig
 from pysph_iad.loader import config_from_text, load_config
 from pysph_iad.driver import run
 from pysph_iad.errors import ConfigError
-from pysph_iad.hydro import SCHEME_IDS, HydroParams, HydroSolver
 from pysph_iad.integrator import kdk_step
-from pysph_iad.kernels import Kernel
 from pysph_iad.scenes import thermal_wave as tw
 from pysph_iad.state import ParticleState
+from pysph_iad.step import Step
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMES = ["std", "iad0"]
 
 
 def conduction_solver(scheme: str, nb: float = 50.0, periodic: bool = True, kappa: float = 1.0,
-                      c_v: float = 1.0, evolve: str = "energy_only", **kw) -> HydroSolver:
-    return HydroSolver(Kernel.build("sinc", 5.0, 3), box(3, periodic),
-                       HydroParams(scheme=scheme, nb=nb, conduction=True, kappa=kappa, c_v=c_v,
-                                   evolve=evolve, **kw))
+                      c_v: float = 1.0, evolve: str = "energy_only") -> Step:
+    return solver(3, scheme=scheme, periodic=periodic, nb=nb, run={"evolve": evolve},
+                  conduction={"enabled": True, "kappa": kappa, "c_v": c_v})
 
 
-def rate(s: HydroSolver, state: ParticleState, u: np.ndarray, kappa: np.ndarray | None = None,
+def rate(s: Step, state: ParticleState, u: np.ndarray, kappa: np.ndarray | None = None,
          c_v: np.ndarray | None = None) -> np.ndarray:
     """The conduction du/dt of u on the geometry the solver last computed (per-particle kappa
     and c_v through the Fortran interface itself)."""
     n = state.n
-    kappa = np.full(n, s.params.kappa) if kappa is None else np.ascontiguousarray(kappa)
-    c_v = np.full(n, s.params.c_v) if c_v is None else np.ascontiguousarray(c_v)
+    term = s.term("conduction")
+    kappa = np.full(n, term.kappa) if kappa is None else np.ascontiguousarray(kappa)
+    c_v = np.full(n, term.c_v) if c_v is None else np.ascontiguousarray(c_v)
     dudt = np.zeros(n)
     _core.conduction(3, state.pos.T, state.mass, state.rho, state.h, np.ascontiguousarray(u), c_v,
-                     kappa, s.cij, s.noff, s.nnb, s.nlist, s.domain.boxsize, s.domain.periodic,
-                     s.kernel.table, SCHEME_IDS[s.params.scheme], dudt)
+                     kappa, s.cij, s.search.noff, s.search.nnb, s.search.nlist, s.domain.boxsize, s.domain.periodic,
+                     s.kernel.table, s.gradient.id, dudt)
     return dudt
 
 
@@ -116,7 +115,7 @@ def test_heat_flows_from_hot_to_cold(scheme: str) -> None:
     assert np.all(dudt[hot] <= 0.0) and np.all(dudt[~hot] >= 0.0)
     assert dudt[hot].sum() < 0.0 < dudt[~hot].sum()
     mean_hot0 = np.average(state.u[hot], weights=state.mass[hot])
-    report, _ = s.compute(state)
+    report = s.compute(state)
     state.dt = report.dt
     for _ in range(10):
         state, report = kdk_step(state, s, report.dt)
@@ -153,7 +152,7 @@ def test_diffusion_step_is_stable_with_margin(scheme: str) -> None:
     predictor-corrector's stability limit of 2."""
     state = lattice_state(3, 12, jitter=0.3, seed=5, nb=50)
     s = conduction_solver(scheme, nb=50)
-    report, _ = s.compute(state)
+    report = s.compute(state)
     assert report.dt_criterion == "conduction"
     assert report.dt == pytest.approx(0.08 * np.min(state.rho * state.h**2), rel=1e-12)
     v = np.random.default_rng(1).normal(size=state.n)
@@ -167,12 +166,11 @@ def test_diffusion_step_is_stable_with_margin(scheme: str) -> None:
 def test_conduction_joins_the_hydro_step_and_is_off_by_default() -> None:
     """In a full hydro evaluation conduction adds to du/dt after the forces, and its step joins
     the others; without it nothing changes, bit for bit."""
-    plain = HydroSolver(Kernel.build("sinc", 5.0, 3), box(3), HydroParams(scheme="iad0", nb=40))
-    off = HydroSolver(Kernel.build("sinc", 5.0, 3), box(3),
-                      HydroParams(scheme="iad0", nb=40, conduction=False, kappa=5.0))
+    plain = solver(3, scheme="iad0", nb=40)
+    off = solver(3, scheme="iad0", nb=40, conduction={"enabled": False, "kappa": 5.0})
     on = conduction_solver("iad0", nb=40, evolve="full", kappa=1e-3)
     states = [lattice_state(3, 10, jitter=0.3, seed=6, nb=40, vel_scale=0.1) for _ in range(3)]
-    reports = [sv.compute(st)[0] for sv, st in zip((plain, off, on), states)]
+    reports = [sv.compute(st) for sv, st in zip((plain, off, on), states)]
     assert np.array_equal(states[0].dudt, states[1].dudt) and reports[0].dt == reports[1].dt
     assert np.array_equal(states[0].acc, states[2].acc)
     extra = states[2].dudt - states[0].dudt
@@ -180,7 +178,7 @@ def test_conduction_joins_the_hydro_step_and_is_off_by_default() -> None:
     assert abs(np.sum(states[2].mass * extra)) < 1e-13 * np.sum(states[2].mass * np.abs(extra))
     strong = conduction_solver("iad0", nb=40, evolve="full", kappa=1e3)
     st = states[0]
-    assert strong.compute(st)[0].dt_criterion == "conduction"
+    assert strong.compute(st).dt_criterion == "conduction"
 
 
 def test_energy_only_holds_particles_and_conserves_heat(tmp_path: Path) -> None:

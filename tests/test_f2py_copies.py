@@ -33,7 +33,7 @@ def test_force_evaluation_copies_nothing(capfd, scheme, case) -> None:
     else:
         state, s = clustered_state(1000, seed=5), solver(3, scheme, periodic=False, nb=50)
     capfd.readouterr()
-    report, _ = s.compute(state)
+    report = s.compute(state)
     state.dt = report.dt
     new, _ = kdk_step(state, s, 0.5 * report.dt)  # a step: the carried arrays, a second tree
     kdk_step(new, s, 0.5 * report.dt)
@@ -72,9 +72,10 @@ def test_detector_c_ordered_positions(capfd) -> None:
     """pos is (3, N) Fortran-ordered on the Fortran side; a state whose (N, 3) positions are
     Fortran-ordered hands f2py a C-ordered (3, N) transpose, which it must copy."""
     state, s = lattice_state(3, 8, jitter=0.2), solver(3, "iad0", nb=50)
-    state.pos = np.asfortranarray(state.pos)  # bypasses ParticleState's own normalisation
+    # assigning state.pos would normalise it to C order: bypass that on purpose
+    state._arrays["pos"] = np.asfortranarray(state.pos)
     capfd.readouterr()
-    s.build_tree(state)
+    s.search.sort(state)
     _, err = capfd.readouterr()
     assert f"copied an array: size={3 * state.n}, elsize=8" in err, err
 
@@ -116,10 +117,10 @@ def test_inout_wrong_array_is_refused(capfd, bad) -> None:
 @pytest.mark.parametrize("which", ["order_int64", "node_lo_c_order"])
 def test_inout_tree_arrays_are_refused(which) -> None:
     state, s = lattice_state(3, 6), solver(3, "std", nb=50)
-    s._alloc(state.n)
+    s.search._alloc(state.n)
     if which == "order_int64":
-        s.order = np.zeros(state.n, dtype=np.int64)
+        s.search.order = np.zeros(state.n, dtype=np.int64)
     else:
-        s.node_lo = np.ascontiguousarray(s.node_lo)  # (3, maxnode) C-ordered
+        s.search.node_lo = np.ascontiguousarray(s.search.node_lo)  # (3, maxnode) C-ordered
     with pytest.raises(ValueError, match="intent\\(inout"):
-        s.build_tree(state)
+        s.search.sort(state)

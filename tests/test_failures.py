@@ -3,7 +3,6 @@ snapshot, which exists, reads back and is finite; no regular snapshot holds garb
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
 from pathlib import Path
 
@@ -13,7 +12,8 @@ import pytest
 import pysph_iad.driver as driver
 from pysph_iad.loader import config_from_text
 from pysph_iad.errors import RuntimeFailure
-from pysph_iad.hydro import HydroSolver
+from pysph_iad.eos import EquationOfState
+from pysph_iad.step import Step
 from pysph_iad.integrator import kdk_step
 from pysph_iad.io.snapshot import read_snapshot
 
@@ -69,16 +69,16 @@ def assert_stopped_cleanly(exc: pytest.ExceptionInfo, out: Path, *words: str):
 
 def test_nan_internal_energy_in_force_evaluation(tmp_path, monkeypatch) -> None:
     """A NaN u appearing in the predicted state of step 3: the EOS check must catch it."""
-    real = HydroSolver.eos
+    real = EquationOfState.update
     calls = {"n": 0}
 
-    def eos(self, state):
+    def eos(self, state, u):
         calls["n"] += 1
         if calls["n"] == 4:          # 1: the initial evaluation, 2..: steps 1, 2, 3
-            state.u[7] = np.nan
-        return real(self, state)
+            u[7] = np.nan
+        return real(self, state, u)
 
-    monkeypatch.setattr(HydroSolver, "eos", eos)
+    monkeypatch.setattr(EquationOfState, "update", eos)
     out = tmp_path / "out"
     with pytest.raises(RuntimeFailure) as exc:
         driver.run(config(), output_dir=out, quiet=True, max_steps=10)
@@ -124,9 +124,9 @@ def test_dt_floor_ignores_steps_clipped_to_an_output_time(tmp_path) -> None:
     """With dt_snap a hair above the first step, step 2 is a sliver 1e-4 of a step long, only to
     land on the output time: that is no failure, however small dt_floor allows."""
     cfg = config()
-    solver = driver.make_solver(cfg)
+    solver = Step.from_config(cfg)
     state = driver.scene_module("sedov").setup(cfg)
-    dt0 = solver.compute(state)[0].dt
+    dt0 = solver.compute(state).dt
     cfg = config(f"dt_floor={0.01 * dt0!r}", dt_snap=dt0 * (1 + 1e-4))
     res = driver.run(cfg, output_dir=tmp_path / "out", quiet=True, max_steps=3)
     assert res.steps == 3
@@ -137,23 +137,23 @@ def test_dt_floor_ignores_steps_clipped_to_an_output_time(tmp_path) -> None:
 
 def huge_courant(monkeypatch, factor: float = 100.0) -> None:
     """Every step `factor` times too long: the criteria factors scaled in the solver."""
-    real = driver.make_solver
+    real = Step.from_config.__func__
 
-    def make(cfg):
-        s = real(cfg)
-        p = s.params
-        s.params = dataclasses.replace(p, courant=factor * p.courant, force=factor * p.force,
-                                       energy=factor * p.energy)
+    def make(cls, cfg):
+        s = real(cls, cfg)
+        hydro = s.term("hydro")
+        hydro.courant, hydro.force, hydro.energy = (factor * hydro.courant, factor * hydro.force,
+                                                    factor * hydro.energy)
         return s
 
-    monkeypatch.setattr(driver, "make_solver", make)
+    monkeypatch.setattr(Step, "from_config", classmethod(make))
 
 
 def test_kdk_step_with_a_hundredfold_step_raises() -> None:
     cfg = config()
-    solver = driver.make_solver(cfg)
+    solver = Step.from_config(cfg)
     state = driver.scene_module("sedov").setup(cfg)
-    state.dt = solver.compute(state)[0].dt
+    state.dt = solver.compute(state).dt
     before = {k: getattr(state, k).copy() for k in FLOAT_FIELDS}
     with pytest.raises(RuntimeFailure, match="negative|NaN|non-finite"):
         kdk_step(state, solver, 100.0 * state.dt)

@@ -11,8 +11,9 @@ import pytest
 
 from helpers import clustered_state
 from pysph_iad.gravity import Gravity
-from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
-from pysph_iad.kernels import Kernel
+from pysph_iad.neighbours import Domain, NeighbourSearch
+from pysph_iad.step import set_threads
+from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.state import ParticleState
 
 THETAS = (0.3, 0.5, 0.7, 0.9)
@@ -58,16 +59,21 @@ def lattice_sphere(nside: int) -> tuple[np.ndarray, float, float]:
     return x, a, (3.0 * x.shape[0] / (4.0 * math.pi)) ** (1.0 / 3.0) * a
 
 
-def sph_state(pos: np.ndarray, kernel: Kernel, nb: float = NB) -> tuple[ParticleState, HydroSolver]:
+def sph_state(pos: np.ndarray, kernel: Kernel, nb: float = NB) -> tuple[ParticleState, NeighbourSearch]:
     """Equal masses (total 1), SPH h, rho, Omega and exact neighbour lists; tree order."""
     n = pos.shape[0]
     st = ParticleState(pos=pos.copy(), vel=np.zeros((n, 3)), mass=np.full(n, 1.0 / n), u=np.zeros(n),
                        h=np.full(n, 0.1), ids=np.arange(n))
-    s = HydroSolver(kernel, OPEN, HydroParams(nb=nb, h_tol=1e-10))
-    s.build_tree(st)
+    s = NeighbourSearch(kernel, OPEN, eta_from_nb(nb, 3), h_tol=1e-10)
+    s.sort(st)
     assert s.density(st) == 0
-    s.neighbour_lists(st)
+    s.lists(st)
     return st, s
+
+
+def correction(g: Gravity, st: ParticleState, s: NeighbourSearch) -> tuple[np.ndarray, np.ndarray]:
+    """The softening correction from the search's exact lists and the state's rho, Omega."""
+    return g.correction(st.pos, st.mass, st.h, st.rho, st.omega, s.noff, s.nnb, s.nlist)
 
 
 def sph_h(pos: np.ndarray, kernel: Kernel, nb: float = NB) -> np.ndarray:
@@ -294,7 +300,7 @@ def test_no_array_copies_on_the_boundary(grav, kernel, capfd) -> None:
     capfd.readouterr()
     grav.tree(st.pos, st.mass, st.h)
     grav.direct(st.pos, st.mass, st.h)
-    grav.correction_from_solver(st, s)
+    correction(grav, st, s)
     _, err = capfd.readouterr()
     assert "copied an array" not in err and "created an array from object" not in err, err
 
@@ -312,7 +318,7 @@ def test_correction_is_the_gradient_of_the_potential(grav, kernel) -> None:
         return grav.direct(st.pos, st.mass, st.h).epot
 
     st, s = sph_state(pos, kernel)
-    base = grav.direct(st.pos, st.mass, st.h).acc + grav.correction_from_solver(st, s)[0]
+    base = grav.direct(st.pos, st.mass, st.h).acc + correction(grav, st, s)[0]
     plain = grav.direct(st.pos, st.mass, st.h).acc
     where = np.empty(n, dtype=int)
     where[st.ids] = np.arange(n)
@@ -353,13 +359,13 @@ def test_cold_collapse_energy_decides_the_softening(grav, kernel, capsys) -> Non
             if mode == "fixed":
                 r = g.direct(st.pos, st.mass, eps)
                 return r.acc, r.epot
-            s.build_tree(st)
+            s.sort(st)
             assert s.density(st) == 0
-            s.neighbour_lists(st)
+            s.lists(st)
             r = g.tree(st.pos, st.mass, st.h) if g is tree else g.direct(st.pos, st.mass, st.h)
             if mode == "adaptive":
                 return r.acc, r.epot
-            return r.acc + g.correction_from_solver(st, s)[0], r.epot
+            return r.acc + correction(g, st, s)[0], r.epot
 
         acc, w = accel()
         e0 = w

@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 
 from helpers import lattice_state, solver
-from pysph_iad.hydro import HydroSolver
+from pysph_iad.step import Step
 from pysph_iad.state import ParticleState
 
 
-def gradient(s: HydroSolver, state: ParticleState, f: np.ndarray, scheme: str) -> np.ndarray:
+def gradient(s: Step, state: ParticleState, f: np.ndarray, scheme: str) -> np.ndarray:
     """sum_b V_b (f_b - f_a) G_ab(h_a), G = grad W (std) or c_a (x_b - x_a) W (IAD0)."""
     ndim = s.domain.ndim
     out = np.zeros((state.n, 3))
     for a in range(state.n):
-        b = s.neighbours(a)
+        b = s.search.neighbours(a)
         dx = state.pos[b] - state.pos[a]
         if s.domain.periodic[0]:
             dx -= np.round(dx)
@@ -31,12 +31,12 @@ def gradient(s: HydroSolver, state: ParticleState, f: np.ndarray, scheme: str) -
     return out
 
 
-def prepare(ndim: int, scheme: str, nside: int, jitter: float, **kw) -> tuple[HydroSolver, ParticleState]:
+def prepare(ndim: int, scheme: str, nside: int, jitter: float, **kw) -> tuple[Step, ParticleState]:
     state = lattice_state(ndim, nside, jitter=jitter, seed=7, nb=60 if ndim == 3 else 30)
     s = solver(ndim, scheme=scheme, nb=60 if ndim == 3 else 30, **kw)
-    s.build_tree(state)
-    s.density(state)
-    s.neighbour_lists(state)
+    s.search.sort(state)
+    s.search.density(state)
+    s.search.lists(state)
     s.iad(state)
     return s, state
 
@@ -67,7 +67,7 @@ def test_fallback_on_coplanar_neighbours_has_no_nan() -> None:
     # every particle in the plane z = 0 of a 3D run: tau_zz = 0, tau is singular everywhere
     state = lattice_state(2, 24, jitter=0.2, seed=3, nb=30)
     s = solver(3, scheme="iad0", nb=30)
-    report, _ = s.compute(state)
+    report = s.compute(state)
     assert report.n_fallback == state.n and np.all(state.iad_fallback == 1)
     assert np.all(np.isfinite(state.acc)) and np.all(np.isfinite(state.dudt))
     assert np.all(np.isfinite(s.cij))
@@ -77,17 +77,17 @@ def test_fallback_only_where_needed() -> None:
     # a lattice with one isolated particle far from the rest keeps the lattice on the tensor
     s, state = prepare(3, "iad0", 10, jitter=0.3)
     assert state.iad_fallback.sum() == 0
-    s2 = solver(3, scheme="iad0", nb=60, iad_cond_min=0.999)  # absurdly strict: everyone falls back
-    s2.build_tree(state)
-    s2.density(state)
-    s2.neighbour_lists(state)
+    s2 = solver(3, scheme="iad0", nb=60, sph={"iad_cond_min": 0.999})  # absurdly strict: everyone falls back
+    s2.search.sort(state)
+    s2.search.density(state)
+    s2.search.lists(state)
     assert s2.iad(state) == state.n
 
 
 def test_hybrid_switches_by_beta0() -> None:
-    s, state = prepare(3, "hybrid", 10, jitter=0.3, beta0=0.0)
+    s, state = prepare(3, "hybrid", 10, jitter=0.3, sph={"beta0": 0.0})
     s_t, _ = prepare(3, "iad0", 10, jitter=0.3)
     assert np.allclose(s.cij, s_t.cij)          # beta0 = 0: the full tensor
-    s, state = prepare(3, "hybrid", 10, jitter=0.3, beta0=1e9)
+    s, state = prepare(3, "hybrid", 10, jitter=0.3, sph={"beta0": 1e9})
     s_v, _ = prepare(3, "iad0_vector", 10, jitter=0.3)
     assert np.allclose(s.cij, s_v.cij)          # beta0 -> infinity: the vector form

@@ -8,10 +8,10 @@ from helpers import brute_force_pairs, clustered_state, lattice_state, solver
 
 
 def lists_of(s, state) -> list[set[int]]:
-    s.build_tree(state)
-    assert s.density(state) == 0
-    s.neighbour_lists(state)
-    return [set(s.neighbours(a).tolist()) for a in range(state.n)]
+    s.search.sort(state)
+    assert s.search.density(state) == 0
+    s.search.lists(state)
+    return [set(s.search.neighbours(a).tolist()) for a in range(state.n)]
 
 
 def check_against_brute_force(s, state) -> None:
@@ -20,7 +20,7 @@ def check_against_brute_force(s, state) -> None:
     for a in range(state.n):
         got = lists[a]
         assert got == ref[a], f"particle {a}: missing {ref[a] - got}, extra {got - ref[a]}"
-        assert len(got) == s.nnb[a]  # no duplicates
+        assert len(got) == s.search.nnb[a]  # no duplicates
 
 
 @pytest.mark.parametrize("ndim,nside", [(3, 12), (2, 40)])
@@ -50,7 +50,7 @@ def test_clustered_open_lists_equal_brute_force_over_1e4_contrast() -> None:
 @pytest.mark.parametrize("ndim", [2, 3])
 def test_h_solves_the_density_relation(ndim: int) -> None:
     state = clustered_state(2000, seed=5) if ndim == 3 else lattice_state(2, 50, jitter=0.4, nb=40)
-    s = solver(ndim, periodic=(ndim == 2), nb=40, h_tol=1e-8)
+    s = solver(ndim, periodic=(ndim == 2), nb=40, sph={"h_tol": 1e-8})
     lists_of(s, state)
     h_expected = s.eta * (state.mass / state.rho) ** (1.0 / ndim)
     assert np.allclose(state.h, h_expected, rtol=1e-6)
@@ -89,18 +89,15 @@ def test_superset_lists_filtered_in_a_full_step_equal_brute_force(drift: float) 
     s.compute(state)
     ref = brute_force_pairs(state.pos, state.h, s.domain)
     for a in range(state.n):
-        assert set(s.neighbours(a).tolist()) == ref[a]
+        assert set(s.search.neighbours(a).tolist()) == ref[a]
 
 
 def test_mixed_periodicity_per_axis_equals_brute_force() -> None:
     """Periodic in x and z, open in y: images across the x and z faces only."""
-    from pysph_iad.hydro import Domain, HydroParams, HydroSolver
-    from pysph_iad.kernels import Kernel
     rng = np.random.default_rng(21)
     state = lattice_state(3, 11, seed=4)
     state.pos[:] = rng.uniform(-0.5, 0.5, state.pos.shape)
-    dom = Domain.make(3, [-0.5] * 3, [0.5] * 3, [True, False, True])
-    s = HydroSolver(Kernel.build("sinc", 5, 3), dom, HydroParams(nb=50))
+    s = solver(3, nb=50, domain={"periodic": [True, False, True]})
     check_against_brute_force(s, state)
     # a particle near the open y faces has fewer neighbours than one in the middle
     edge = np.abs(state.pos[:, 1]) > 0.45

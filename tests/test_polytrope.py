@@ -12,7 +12,8 @@ import pytest
 
 from pysph_iad.loader import config_from_text, load_config
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
-from pysph_iad.driver import make_solver, run
+from pysph_iad.driver import run
+from pysph_iad.step import Step
 from pysph_iad.errors import ConfigError
 from pysph_iad.integrator import kdk_step
 from pysph_iad.scenes import polytrope as pt
@@ -32,7 +33,7 @@ def radial_acceleration_vs_gravity(cfg) -> tuple[float, float]:
     """(mean, rms) over the inner 70% in radius of a_r / g_model(r), for the unrelaxed star."""
     star = pt.model(cfg)
     st = pt.place(cfg, star)
-    make_solver(cfg).compute(st)
+    Step.from_config(cfg).compute(st)
     r = np.linalg.norm(st.pos, axis=1)
     inner = (r > 0) & (r < 0.7 * star.radius)
     ratio = np.einsum("ij,ij->i", st.acc, st.pos)[inner] / r[inner] / star.gravity(r[inner])
@@ -58,7 +59,7 @@ def layer_balance(scheme: str, lo: float, hi: float) -> float:
                                           "relax": "none"}, "sph": {"scheme": scheme}})
     star = pt.model(cfg)
     st = pt.place(cfg, star)
-    make_solver(cfg).compute(st)
+    Step.from_config(cfg).compute(st)
     r = np.linalg.norm(st.pos, axis=1)
     q = star.enclosed_mass(r) / star.mass
     m = (q > lo) & (q <= hi) & (r > 0)
@@ -76,7 +77,7 @@ def test_tensor_iad0_overestimates_the_pressure_gradient_below_the_surface() -> 
 def test_measurement_of_a_stretched_star_is_close_to_the_model() -> None:
     cfg = small(placement="stretched", particles=2000, relax="none")
     st = pt.place(cfg, pt.model(cfg))
-    make_solver(cfg).compute(st)
+    Step.from_config(cfg).compute(st)
     m = pt.measure(cfg, st)
     assert abs(m["drho_c"]) < 0.04 and abs(m["dr_s"]) < 0.03   # measured -0.020, -0.017
     # the reference is the model averaged like the particles: below rho_c (the innermost 1%
@@ -111,7 +112,7 @@ def test_relaxation_keeps_radii_and_writes_a_loadable_star(tmp_path: Path) -> No
 def test_relaxation_lowers_the_tangential_force() -> None:
     cfg = small(relax="tangential")
     st = pt.place(cfg, pt.model(cfg))
-    res = pt.relax(st, pt._solver_accelerations(make_solver(cfg)), mode="tangential",
+    res = pt.relax(st, pt._step_accelerations(Step.from_config(cfg)), mode="tangential",
                    tol=0.02, max_steps=200)
     assert res.converged and res.history[-1] < 0.1 * res.history[0]
 
@@ -125,11 +126,11 @@ def test_free_relaxation_settles_the_star_into_its_sph_equilibrium() -> None:
     # each particle on its model adiabat (gamma = 1 + 1/n: one adiabat, P = K rho^gamma)
     gam = cfg.eos.gamma
     np.testing.assert_allclose(st.u, star.K * st.rho ** (gam - 1) / (gam - 1), rtol=1e-6)
-    make_solver(cfg).compute(st)
+    Step.from_config(cfg).compute(st)
     free = pt.measure(cfg, st)
     tangential, _ = pt.relax_star(small(relax="tangential", relax_max_steps=60), pt.place(cfg, star),
                                   log=lambda *_: None)
-    make_solver(cfg).compute(tangential)
+    Step.from_config(cfg).compute(tangential)
     assert abs(free["drho_c"]) < abs(pt.measure(cfg, tangential)["drho_c"])
 
 
@@ -185,8 +186,8 @@ def test_barotropic_eos_keeps_u_on_the_adiabat() -> None:
     cfg = load_config(N15, {"polytrope": {"particles": 800, "relax": "none"},
                             "eos": {"kind": "polytrope", "k_polytrope": k}, "output": {"plots": False}})
     st = pt.place(cfg, pt.model(cfg))
-    solver = make_solver(cfg)
-    rep, _ = solver.compute(st)
+    solver = Step.from_config(cfg)
+    rep = solver.compute(st)
     gam = cfg.eos.gamma
     for _ in range(3):
         st, rep = kdk_step(st, solver, rep.dt)

@@ -9,9 +9,9 @@ import pytest
 from pysph_iad.loader import config_from_text
 from pysph_iad.io.diagnostics import conserved
 from pysph_iad.errors import ConfigError
-from pysph_iad.hydro import Domain, HydroParams, HydroSolver
 from pysph_iad.integrator import kdk_step
-from pysph_iad.kernels import Kernel, eta_from_nb
+from helpers import solver
+from pysph_iad.kernels import eta_from_nb
 from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
 
@@ -28,10 +28,9 @@ def cold_sphere(nside: int = 14, u0: float = 0.05) -> ParticleState:
 @pytest.mark.parametrize("scheme", ["std", "iad0"])
 def test_collapsing_sphere_conserves_energy_with_gravity(scheme: str) -> None:
     state = cold_sphere()
-    dom = Domain.make(3, [-3.0] * 3, [3.0] * 3, [False] * 3)
-    s = HydroSolver(Kernel.build("sinc", 5, 3), dom,
-                    HydroParams(scheme=scheme, nb=60, gravity=True, grav_G=1.0, courant=0.2))
-    rep, _ = s.compute(state)
+    s = solver(3, scheme=scheme, periodic=False, nb=60, domain={"box_lo": [-3.0] * 3, "box_hi": [3.0] * 3},
+               gravity={"enabled": True, "gconst": 1.0}, timestep={"courant": 0.2})
+    rep = s.compute(state)
     e0 = conserved(state)
     # a uniform sphere: E_pot close to -3 G M^2 / (5 R) (discreteness and softening shift it)
     assert e0["e_pot"] == pytest.approx(-0.6, rel=0.05)

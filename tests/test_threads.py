@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from helpers import clustered_state, lattice_state, solver
-from pysph_iad.hydro import set_threads
+from pysph_iad.step import set_threads
 
 
 @pytest.mark.parametrize("scheme", ["std", "iad0", "hybrid"])

@@ -9,7 +9,9 @@ Layout (gas is particle type 0, the only type we have):
   would no longer be bit-exact.  Tools that want box-relative positions subtract ``BoxOrigin``.
   ``BoxHigh`` exists because ``BoxOrigin + BoxSize`` need not round back to box_hi exactly.
 * ``/Units``     SWIFT's unit attributes, all 1.0: the code works in cgs / code units.
-* ``/PartType0`` one float64 dataset per field (exact bits, no compression, no float32).
+* ``/PartType0`` one dataset per particle field the state holds (:mod:`pysph_iad.fields`:
+  every field whose role is not scratch, under its declared dataset name; exact bits, no
+  compression, no float32).
 * ``/Parameters`` one string attribute per namelist key ``"group:key"``.
 * ``/Restart``   Step, Time, Dt, ForcesValid, NamelistText and the caller's extra ``meta``.
 """
@@ -26,31 +28,12 @@ import numpy as np
 
 from pysph_iad import __version__
 from pysph_iad.errors import SnapshotError
+from pysph_iad.fields import BASE_FIELDS, by_dataset, field_spec
 from pysph_iad.state import ParticleState
 
-# (state attribute, dataset name, dtype on disk (None: keep the array's own), per-particle
-# shape, required on read).  Required = what an exact restart cannot do without.
-_FIELDS: tuple[tuple[str, str, Any, tuple[int, ...], bool], ...] = (
-    ("pos", "Coordinates", np.float64, (3,), True),
-    ("vel", "Velocities", np.float64, (3,), True),
-    ("mass", "Masses", np.float64, (), True),
-    ("rho", "Density", np.float64, (), True),
-    ("u", "InternalEnergy", np.float64, (), True),
-    ("h", "SmoothingLength", np.float64, (), True),
-    ("ids", "ParticleIDs", np.uint64, (), True),   # GADGET/SWIFT ids are unsigned
-    ("pressure", "Pressure", np.float64, (), True),
-    ("acc", "Accelerations", np.float64, (3,), True),
-    ("dudt", "InternalEnergyRate", np.float64, (), True),
-    ("omega", "Omega", np.float64, (), True),
-    ("cs", "SoundSpeed", np.float64, (), False),
-    ("nneigh", "NeighbourNumber", None, (), False),
-    ("iad_fallback", "IADFallback", None, (), False),
-    ("phi", "Potentials", np.float64, (), False),   # SWIFT's name for the gravitational potential
-)
 _RESERVED_RESTART = frozenset({"Step", "Time", "Dt", "ForcesValid", "NamelistText"})
 _UNITS = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
           "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")
-_INT64_MAX = np.iinfo(np.int64).max
 
 
 @dataclass(frozen=True)
@@ -121,16 +104,14 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
         raise ValueError(f"snapshot meta keys {sorted(clash)} are reserved for /Restart")
     n = state.n
     arrays: dict[str, np.ndarray] = {}
-    for attr, name, dtype, shape, _ in _FIELDS:
-        value = getattr(state, attr)
-        if value is None:          # optional diagnostics: written only when the state has them
+    for attr in state.field_names:
+        spec = field_spec(attr)
+        if not spec.written:
             continue
-        arr = np.ascontiguousarray(value)
-        if arr.shape != (n, *shape):
-            raise ValueError(f"ParticleState.{attr} has shape {arr.shape}, expected {(n, *shape)}")
+        arr = getattr(state, attr)
         if attr == "ids" and n and int(arr.min()) < 0:
             raise ValueError("ParticleState.ids must be >= 0 (stored as uint64)")
-        arrays[name] = arr.astype(dtype, copy=False) if dtype is not None else arr
+        arrays[spec.dataset] = arr.astype(spec.disk_dtype, copy=False) if spec.disk_dtype else arr
 
     # Leading dot + pid suffix: never matches the snapshot pattern, never collides between runs.
     tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
@@ -209,8 +190,11 @@ def _group(path: Path, f: h5py.File, name: str) -> h5py.Group:
     return f[name]
 
 
-def read_snapshot(path: str | os.PathLike[str]) -> tuple[ParticleState, SnapshotMeta]:
-    """Read a snapshot written by :func:`write_snapshot`; arrays come back bit-identical."""
+def read_snapshot(path: str | os.PathLike[str],
+                  fields: tuple[str, ...] = ()) -> tuple[ParticleState, SnapshotMeta]:
+    """Read a snapshot written by :func:`write_snapshot`; arrays come back bit-identical.
+    Every dataset of a declared field is read; ``fields`` names fields beyond the base set
+    that must be there (a restart passes its step's and scene's)."""
     p = Path(path)
     if not p.is_file():
         raise SnapshotError(f"{p}: snapshot file does not exist")
@@ -218,13 +202,13 @@ def read_snapshot(path: str | os.PathLike[str]) -> tuple[ParticleState, Snapshot
         raise SnapshotError(f"{p}: not an HDF5 file")
     try:
         with h5py.File(p, "r") as f:
-            return _read_open(p, f)
+            return _read_open(p, f, fields)
     except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:
         # HDF5 reports a truncated/corrupt file as OSError at open or at the first read.
         raise SnapshotError(f"{p}: truncated or corrupt snapshot ({exc})") from exc
 
 
-def _read_open(p: Path, f: h5py.File) -> tuple[ParticleState, SnapshotMeta]:
+def _read_open(p: Path, f: h5py.File, fields: tuple[str, ...]) -> tuple[ParticleState, SnapshotMeta]:
     hdr, gas, rst = (_group(p, f, g) for g in ("Header", "PartType0", "Restart"))
     n = int(np.asarray(_attr(p, hdr, "NumPart_ThisFile"))[0])
     ndim = int(_attr(p, hdr, "Dimension"))
@@ -236,22 +220,22 @@ def _read_open(p: Path, f: h5py.File) -> tuple[ParticleState, SnapshotMeta]:
     per = np.asarray(_attr(p, hdr, "Periodic")).reshape(3)
 
     data: dict[str, np.ndarray] = {}
-    for attr, name, dtype, shape, required in _FIELDS:
-        if name not in gas:
-            if required:
-                raise SnapshotError(f"{p}: dataset /PartType0/{name} is missing")
+    for attr in dict.fromkeys([*BASE_FIELDS, *fields]):
+        spec = field_spec(attr)
+        if spec.written and spec.required and spec.dataset not in gas:
+            raise SnapshotError(f"{p}: dataset /PartType0/{spec.dataset} is missing")
+    for name in gas:
+        spec = by_dataset(name)
+        if spec is None:   # a dataset no declared field names (another tool's): left alone
             continue
         arr = np.ascontiguousarray(gas[name][()])
-        if arr.shape != (n, *shape):
+        if arr.shape != (n, *spec.shape):
             raise SnapshotError(f"{p}: /PartType0/{name} has shape {arr.shape}, "
-                                f"expected {(n, *shape)} (NumPart_ThisFile[0] = {n})")
-        if attr == "ids":
-            if n and int(arr.max()) > _INT64_MAX:
-                raise SnapshotError(f"{p}: /PartType0/ParticleIDs do not fit in int64")
-            arr = arr.astype(np.int64)
-        elif dtype is not None:
-            arr = arr.astype(dtype, copy=False)
-        data[attr] = arr
+                                f"expected {(n, *spec.shape)} (NumPart_ThisFile[0] = {n})")
+        if spec.disk_dtype is not None and n and arr.dtype.kind == "u" \
+                and int(arr.max()) > np.iinfo(spec.dtype).max:
+            raise SnapshotError(f"{p}: /PartType0/{name} do not fit in {np.dtype(spec.dtype).name}")
+        data[spec.name] = arr.astype(spec.dtype, copy=False)
 
     extra = {k: _from_attr(v) for k, v in rst.attrs.items() if k not in _RESERVED_RESTART}
     params = {k: str(_from_attr(v)) for k, v in f["Parameters"].attrs.items()} \

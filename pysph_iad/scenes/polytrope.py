@@ -23,7 +23,6 @@ Measurement (``monitor`` every step, ``measure``/``report`` at the end), like fo
 """
 from __future__ import annotations
 
-import dataclasses
 import functools
 import json
 import math
@@ -88,14 +87,12 @@ def place(cfg: Config, star: Polytrope) -> ParticleState:
     return state
 
 
-def _solver_accelerations(solver):
-    """accelerations(state) for :func:`relax`: the solver reorders particles into tree order,
-    so it works on a copy and the results are mapped back by particle id (ids 1..N)."""
+def _step_accelerations(step):
+    """accelerations(state) for :func:`relax`: the step puts the particles in tree order, so
+    it works on a copy and the results are mapped back by particle id (ids 1..N)."""
     def acc(st: ParticleState) -> np.ndarray:
-        tmp = dataclasses.replace(st, **{f.name: getattr(st, f.name).copy()
-                                         for f in dataclasses.fields(st)
-                                         if isinstance(getattr(st, f.name), np.ndarray)})
-        solver.compute(tmp)
+        tmp = st.copy()
+        step.compute(tmp)
         where = tmp.ids - 1
         out = np.empty_like(tmp.acc)
         out[where] = tmp.acc
@@ -121,12 +118,11 @@ def relax_star(cfg: Config, state: ParticleState, log=print) -> tuple[ParticleSt
     damped on half a dynamical time, each particle's u following its model adiabat,
     u = A rho^(gamma-1)/(gamma-1) with the SPH density, so that the star settles into the
     equilibrium of the discretised equations. 'tangential_free': the one, then the other."""
-    from pysph_iad.driver import make_solver
+    from pysph_iad.step import Step
 
     p = cfg.scene
     star = model(cfg)
-    solver = make_solver(cfg)
-    forces = _solver_accelerations(solver)
+    forces = _step_accelerations(Step.from_config(cfg))
     info: dict[str, object] = {}
     st = state
     gam = cfg.eos.gamma

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, Voronoi
 
 from pysph_iad.config import Config
-from pysph_iad.hydro import SLACK, Domain, HydroParams, HydroSolver
+from pysph_iad.neighbours import SLACK, Domain, NeighbourSearch
 from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
@@ -88,15 +88,15 @@ def uniform_density_masses(cfg: Config, pos: np.ndarray, mass: np.ndarray,
     n = pos.shape[0]
     kernel = Kernel.build(cfg.sph.kernel, cfg.sph.kernel_index, ndim, cfg.sph.ntab)
     domain = Domain.make(ndim, cfg.domain.box_lo, cfg.domain.box_hi, [True, True, True])
-    solver = HydroSolver(kernel, domain, HydroParams(scheme="std", nb=cfg.sph.nb, h_tol=cfg.sph.h_tol))
+    search = NeighbourSearch(kernel, domain, eta_from_nb(cfg.sph.nb, ndim), cfg.sph.h_tol)
     state = ParticleState(pos=pos, vel=np.zeros((n, 3)), mass=mass, u=np.ones(n), h=h,
                           ids=np.arange(n))
     for it in range(p.mass_iterations + 1):
-        solver.build_tree(state)
-        solver.neighbour_lists(state, SLACK)
-        nfail = solver.density(state, use_lists=True)
-        if nfail or solver.hratio_max > SLACK:
-            nfail = solver.density(state)  # h moved past the lists' slack: walk the tree
+        search.sort(state)
+        search.lists(state, SLACK)
+        nfail = search.density(state, use_lists=True)
+        if nfail or search.hratio_max > SLACK:
+            nfail = search.density(state)  # h moved past the lists' slack: walk the tree
         if nfail:
             raise RuntimeError(f"thermal_wave set-up: h did not converge for {nfail} particles")
         if it < p.mass_iterations:

@@ -13,7 +13,6 @@ wrapper around the SPH (+ gravity) force evaluation; the tests use synthetic fie
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -100,9 +99,7 @@ def relax(state: ParticleState, accelerations: Accelerations, *, mode: str = "ta
     if mode not in ("tangential", "free"):
         raise ValueError(f"mode must be 'tangential' or 'free', got {mode!r}")
     # Copy every array: a solver called by `accelerations` may write h, rho, cs... in place.
-    st = dataclasses.replace(state, **{f.name: getattr(state, f.name).copy()
-                                       for f in dataclasses.fields(state)
-                                       if isinstance(getattr(state, f.name), np.ndarray)})
+    st = state.copy()
     c = np.asarray(centre, dtype=float).reshape(1, 3)
     rel = st.pos - c
     r_fixed = np.linalg.norm(rel, axis=1)

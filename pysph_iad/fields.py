@@ -1,0 +1,133 @@
+"""Every per-particle field, declared once: name, dtype, per-particle shape, role, snapshot
+dataset name, units.
+
+The state (:mod:`pysph_iad.state`) allocates from these declarations, permutes every field it
+holds into tree order, and copies them between steps; snapshots write and read them
+(:mod:`pysph_iad.io.snapshot`), restarts require the ones whose role says so, and the
+integrator's predicted values are fields like any other. A physics term or a scene that needs a
+new per-particle quantity (a star tag, a colour, T, Ye) declares it here-or-in-its-own-module in
+one line with :func:`declare` and lists its name in its ``fields``; it is then allocated,
+reordered, written and restarted with no more code (SWIFT's ``hydro_io.h`` and Phantom's
+``part.f90`` labels are the models).
+
+Roles:
+
+* ``evolved``: what the equations advance or what identifies a particle (positions,
+  velocities, u, masses, ids): always written, and a restart needs it.
+* ``restart``: computed by a force evaluation, but an exact restart needs it (h, rho, Omega,
+  the accelerations, du/dt, P: the last step's values start the next one bit for bit).
+* ``derived``: computed by a force evaluation, written for the user, not needed to restart.
+* ``scratch``: lives only within a step (the integrator's predicted values): never written.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+ROLES = ("evolved", "restart", "derived", "scratch")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One per-particle array. ``shape`` is per particle (``()`` or ``(3,)``); ``dataset`` is
+    its name in a snapshot's ``/PartType0`` (GADGET/SWIFT names where they exist; None for
+    scratch fields); ``disk_dtype`` its type there when it differs (ids are unsigned on disk);
+    ``fill`` the value a new array starts with; ``units`` its dimension in words."""
+
+    name: str
+    dtype: type
+    shape: tuple[int, ...]
+    role: str
+    dataset: str | None
+    units: str = ""
+    fill: float = 0.0
+    disk_dtype: type | None = None
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise ValueError(f"field {self.name!r}: role {self.role!r} is not one of {ROLES}")
+        if (self.dataset is None) != (self.role == "scratch"):
+            raise ValueError(f"field {self.name!r}: scratch fields (and only they) have no dataset")
+
+    @property
+    def required(self) -> bool:
+        """Whether an exact restart cannot do without it."""
+        return self.role in ("evolved", "restart")
+
+    @property
+    def written(self) -> bool:
+        return self.role != "scratch"
+
+    def allocate(self, n: int) -> np.ndarray:
+        return np.full((n, *self.shape), self.fill, dtype=self.dtype)
+
+
+_FIELDS: dict[str, Field] = {}
+
+
+def declare(f: Field) -> Field:
+    """Add a field to the catalogue (the same declaration seen again is fine: a module
+    reload); two different fields may not share a name or a dataset."""
+    old = _FIELDS.get(f.name)
+    if old is not None and old != f:
+        raise ValueError(f"field {f.name!r} is already declared differently: {old}")
+    clash = [g.name for g in _FIELDS.values() if f.dataset and g.dataset == f.dataset and g.name != f.name]
+    if clash:
+        raise ValueError(f"field {f.name!r}: dataset {f.dataset!r} is already {clash[0]!r}'s")
+    _FIELDS[f.name] = f
+    return f
+
+
+def field_spec(name: str) -> Field:
+    try:
+        return _FIELDS[name]
+    except KeyError:
+        raise KeyError(f"no particle field {name!r} is declared (pysph_iad.fields.declare)") from None
+
+
+def catalogue() -> Mapping[str, Field]:
+    """Read-only view of every declared field."""
+    return MappingProxyType(_FIELDS)
+
+
+def by_dataset(dataset: str) -> Field | None:
+    return next((f for f in _FIELDS.values() if f.dataset == dataset), None)
+
+
+_V, _S = (3,), ()
+#: The fields every state has, in the order snapshots list them.
+BASE_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("pos", np.float64, _V, "evolved", "Coordinates", "length", doc="coordinates (z = 0 in 2D)"),
+    Field("vel", np.float64, _V, "evolved", "Velocities", "length / time", doc="velocities"),
+    Field("mass", np.float64, _S, "evolved", "Masses", "mass", doc="particle masses"),
+    Field("rho", np.float64, _S, "restart", "Density", "mass / length^3", doc="SPH density"),
+    Field("u", np.float64, _S, "evolved", "InternalEnergy", "energy / mass",
+          doc="specific internal energy"),
+    Field("h", np.float64, _S, "restart", "SmoothingLength", "length", doc="smoothing length"),
+    Field("ids", np.int64, _S, "evolved", "ParticleIDs", "", disk_dtype=np.uint64,
+          doc="particle identifiers (unsigned on disk, as GADGET and SWIFT store them)"),
+    Field("pressure", np.float64, _S, "restart", "Pressure", "mass / (length time^2)", doc="pressure"),
+    Field("acc", np.float64, _V, "restart", "Accelerations", "length / time^2",
+          doc="total acceleration of the last force evaluation"),
+    Field("dudt", np.float64, _S, "restart", "InternalEnergyRate", "energy / (mass time)",
+          doc="du/dt of the last force evaluation"),
+    Field("omega", np.float64, _S, "restart", "Omega", "", fill=1.0,
+          doc="grad-h term Omega = 1 - dh/drho sum m dW/dh"),
+    Field("cs", np.float64, _S, "derived", "SoundSpeed", "length / time", doc="sound speed"),
+    Field("nneigh", np.int32, _S, "derived", "NeighbourNumber", "", doc="neighbours within 2h"),
+    Field("iad_fallback", np.int32, _S, "derived", "IADFallback", "",
+          doc="1 where the IAD matrix was too ill-conditioned and the vector scheme was used"),
+    Field("phi", np.float64, _S, "derived", "Potentials", "length^2 / time^2",
+          doc="gravitational potential per unit mass (SWIFT's name; 0 without self-gravity)"),
+    # the integrator's predicted values at the new time, where the forces are evaluated
+    Field("vel_pred", np.float64, _V, "scratch", None, "length / time",
+          doc="velocity predicted to the time of the force evaluation"),
+    Field("u_pred", np.float64, _S, "scratch", None, "energy / mass",
+          doc="internal energy predicted to the time of the force evaluation"),
+))
+#: What a new state needs from its maker; everything else starts at its fill value.
+GIVEN_FIELDS = ("pos", "vel", "mass", "u", "h", "ids")

@@ -1,0 +1,180 @@
+"""The domain, the tree and the neighbour lists of one particle set, reused between steps.
+
+One tree per step (``fortran/tree.f90``): built over the positions, it gives the order the
+particles are kept in (so that the particles of a node are contiguous: the caller applies it
+with ``state.permute``), serves the density solve and the neighbour lists, and (through
+``nodes``) the gravity walk. Lists are padded CSR: particle a owns
+``nlist[noff[a]:noff[a+1]]`` and fills ``nnb[a]`` of it (1-based indices, as the Fortran
+reads them).
+
+Lists are built once per step as a superset, r < 2 SLACK max(h_a, h_b) with the h of the
+previous step; the density solve reads its candidates from them and, unless some h grew by
+more than SLACK, they are filtered down to the exact lists (one tree walk per step).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pysph_iad import _core
+from pysph_iad.errors import RuntimeFailure
+from pysph_iad.kernels import Kernel
+from pysph_iad.state import ParticleState
+
+LEAFSIZE = 16
+SLACK = 1.06
+
+
+@dataclass(frozen=True)
+class Domain:
+    ndim: int
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    periodic: np.ndarray  # int32 (3,), 1 on periodic axes
+
+    @classmethod
+    def make(cls, ndim: int, box_lo, box_hi, periodic) -> "Domain":
+        lo = np.array(list(box_lo)[:3], dtype=np.float64)
+        hi = np.array(list(box_hi)[:3], dtype=np.float64)
+        per = np.array([1 if p else 0 for p in list(periodic)[:3]], dtype=np.int32)
+        if ndim == 2:
+            per[2] = 0
+        return cls(ndim, lo, hi, per)
+
+    @property
+    def boxsize(self) -> np.ndarray:
+        return self.box_hi - self.box_lo
+
+    @property
+    def is_open(self) -> bool:
+        return not any(self.periodic[: self.ndim])
+
+    def wrap(self, pos: np.ndarray) -> np.ndarray:
+        """Periodic axes folded back into the box (a new array)."""
+        out = pos.copy()
+        for k in range(3):
+            if self.periodic[k]:
+                out[:, k] = self.box_lo[k] + np.mod(pos[:, k] - self.box_lo[k], self.boxsize[k])
+        return out
+
+    def hmax(self) -> float:
+        """Largest h the minimum-image search can serve: 2h < L/2 on periodic axes."""
+        sizes = [self.boxsize[k] for k in range(self.ndim) if self.periodic[k]]
+        return 0.25 * min(sizes) * (1.0 - 1e-12) if sizes else np.inf
+
+
+class NeighbourSearch:
+    """The tree and the lists, with their work arrays (sized here, kept between steps)."""
+
+    def __init__(self, kernel: Kernel, domain: Domain, eta: float, h_tol: float) -> None:
+        self.kernel, self.domain, self.eta, self.h_tol = kernel, domain, float(eta), float(h_tol)
+        self._n = -1
+        self._nlist = np.zeros(0, dtype=np.int32)
+        self.nnode = 0
+        self.hratio_max = 1.0
+
+    def _alloc(self, n: int) -> None:
+        if n == self._n:
+            return
+        self._n = n
+        self.maxnode = tree_capacity(n, LEAFSIZE)
+        self.order = np.zeros(n, dtype=np.int32)
+        self.node_lo = np.zeros((self.maxnode, 3)).T
+        self.node_hi = np.zeros((self.maxnode, 3)).T
+        self.node_start = np.zeros(self.maxnode, dtype=np.int32)
+        self.node_end = np.zeros(self.maxnode, dtype=np.int32)
+        self.node_child = np.zeros((self.maxnode, 2), dtype=np.int32).T
+        self.node_hmax = np.zeros(self.maxnode)
+        self.noff = np.zeros(n + 1, dtype=np.int64)
+        self.nnb = np.zeros(n, dtype=np.int32)
+        self.walk_counts = np.zeros(n, dtype=np.int32)  # last walk's counts: next capacities
+
+    # --- the tree -------------------------------------------------------------------------
+    def build_tree(self, pos: np.ndarray) -> np.ndarray:
+        """Tree over ``pos``; returns the tree order (0-based): the particles must then be
+        permuted by it (``state.permute(order)``) before any other call."""
+        n = pos.shape[0]
+        self._alloc(n)
+        nnode, ierr = _core.build_tree(self.domain.ndim, pos.T, LEAFSIZE, self.order,
+                                       self.node_lo, self.node_hi, self.node_start, self.node_end,
+                                       self.node_child)
+        if ierr:
+            raise RuntimeFailure("tree build ran out of nodes or stack (coincident particles?)")
+        self.nnode = int(nnode)
+        perm = self.order - 1
+        self.walk_counts = np.ascontiguousarray(self.walk_counts[perm])
+        return perm
+
+    def sort(self, state: ParticleState) -> np.ndarray:
+        """Build the tree and put the state in its order; returns the order applied."""
+        perm = self.build_tree(state.pos)
+        state.permute(perm)
+        return perm
+
+    # --- density and h --------------------------------------------------------------------
+    def density(self, state: ParticleState, use_lists: bool = False) -> int:
+        """rho, h, Omega; with use_lists the candidates come from the superset lists built by
+        lists(slack=SLACK) with the previous h. Returns the number of failures;
+        self.hratio_max is max(h_new/h_old)."""
+        if not use_lists:
+            self.nnb[:] = 0
+        nfail, ratio = _core.density(
+            self.domain.ndim, state.pos.T, state.mass, state.h, state.rho, state.omega,
+            state.nneigh, self.nnode, self.node_lo, self.node_hi, self.node_start, self.node_end,
+            self.node_child, self.domain.boxsize, self.domain.periodic, self.kernel.table, self.eta,
+            self.h_tol, self.domain.hmax(), int(use_lists),
+            self.noff, self.nnb, self._nlist if self._nlist.size else np.zeros(1, np.int32), SLACK)
+        self.hratio_max = float(ratio)
+        return int(nfail)
+
+    # --- lists ----------------------------------------------------------------------------
+    def _set_capacity(self, counts: np.ndarray) -> None:
+        """Segments of the padded CSR lists: each particle's count plus 1/8 and 4 spare."""
+        caps = counts.astype(np.int64)
+        caps += caps // 8 + 4
+        np.cumsum(caps, out=self.noff[1:])
+        need = int(self.noff[-1])
+        if self._nlist.size < need or self._nlist.size > 1.5 * need:
+            self._nlist = np.zeros(int(need * 1.05) + 16, dtype=np.int32)
+
+    def lists(self, state: ParticleState, slack: float = 1.0) -> None:
+        """Symmetric lists r < 2 slack max(h_a, h_b) for the current h (slack 1: exact)."""
+        _core.update_hmax(state.h, self.nnode, self.node_start, self.node_end,
+                          self.node_child, self.node_hmax)
+        args = (state.pos.T, state.h, self.nnode, self.node_lo, self.node_hi, self.node_start,
+                self.node_end, self.node_child, self.node_hmax, self.domain.boxsize, self.domain.periodic,
+                slack, self.noff, self.nnb)
+        self._set_capacity(self.walk_counts)
+        novf = int(_core.neighbour_lists(*args, self._nlist))
+        if novf:
+            # some particles gained neighbours beyond their segment: resize from the true counts
+            self._set_capacity(self.nnb)
+            novf = int(_core.neighbour_lists(*args, self._nlist))
+            if novf:
+                raise RuntimeFailure(f"neighbour lists overflowed twice ({novf} particles)")
+        self.walk_counts[:] = self.nnb
+
+    def filter(self, state: ParticleState) -> None:
+        """Shrink the superset lists to the exact ones of the current h, in place."""
+        _core.filter_lists(state.pos.T, state.h, self.domain.boxsize, self.domain.periodic,
+                           self.noff, self.nnb, self._nlist)
+
+    def neighbours(self, a: int) -> np.ndarray:
+        """0-based indices of particle a's symmetric neighbours (for tests and tools)."""
+        return self._nlist[self.noff[a]:self.noff[a] + self.nnb[a]] - 1
+
+    @property
+    def nlist(self) -> np.ndarray:
+        return self._nlist
+
+    @property
+    def pairs(self) -> int:
+        return int(self.nnb.sum())
+
+
+def tree_capacity(n: int, leafsize: int = LEAFSIZE) -> int:
+    """Nodes the tree of n particles may need (computed by the Fortran where it can)."""
+    if hasattr(_core, "tree_capacity"):
+        return int(_core.tree_capacity(n, leafsize))
+    return 4 * (n // max(leafsize // 2, 1) + 1) + 16

@@ -1,0 +1,270 @@
+"""One force evaluation: the geometry once, then each force term of the run.
+
+``Step.compute(state)``:
+
+1. geometry: the tree (the state is put in tree order with ``state.permute``, explicitly,
+   before anything else reads it), the superset neighbour lists, the density and h solve,
+   the exact lists; skipped (kept from the last evaluation) when no term moves the particles
+   and they are exactly where they were;
+2. the EOS (pressure and sound speed from rho and the predicted u);
+3. the IAD coefficients of the run's gradient scheme (shrinking the superset lists to the
+   exact ones in the same pass);
+4. the terms in order (hydro first when present: it assigns the rates the others add to);
+5. the time step: each term lowers the per-particle limit, the smallest sets dt.
+
+Every field the terms need is allocated in the state (``Step.fields``), so snapshots and
+restarts carry it. The step holds only work arrays (tree, lists, IAD coefficients) between
+evaluations: no physics state.
+
+With no term that moves the particles (``&run evolve = 'energy_only'``: conduction alone),
+nothing the geometry depends on changes (h and rho depend on positions and masses only), so
+keeping it is exact, not an approximation, and a step costs one conduction pass.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pysph_iad import _core
+from pysph_iad.eos import EquationOfState
+from pysph_iad.errors import RuntimeFailure
+from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.kinds import SCHEME_IDS
+from pysph_iad.neighbours import SLACK, Domain, NeighbourSearch
+from pysph_iad.state import ParticleState
+from pysph_iad.terms.base import Geometry, Term, TimestepLimit
+
+
+@dataclass(frozen=True)
+class GradientScheme:
+    """The &sph choices the geometry needs: scheme name, the hybrid's beta0, the IAD matrix's
+    conditioning floor below which a particle falls back to the vector form."""
+
+    scheme: str
+    beta0: float
+    iad_cond_min: float
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEME_IDS:
+            raise ValueError(f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEME_IDS)}")
+
+    @property
+    def id(self) -> int:
+        return SCHEME_IDS[self.scheme]
+
+
+@dataclass
+class ForceReport:
+    dt: float
+    dt_criterion: str
+    n_fallback: int
+    nneigh_min: int
+    nneigh_mean: float
+    nneigh_max: int
+    pairs: int
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class _KeptGeometry:
+    """What a step whose terms move nothing computes once: valid while the positions and
+    masses are these."""
+    pos: np.ndarray
+    mass: np.ndarray
+    saved: dict[str, np.ndarray]
+    n_fallback: int
+
+
+_GEOMETRY_FIELDS = ("rho", "h", "omega", "nneigh", "iad_fallback")
+
+
+class Step:
+    """The geometry and the terms of a run; built from its configuration by :meth:`from_config`."""
+
+    def __init__(self, kernel: Kernel, domain: Domain, gradient: GradientScheme, nb: float,
+                 h_tol: float, eos: EquationOfState, terms: list[Term]) -> None:
+        setters = [i for i, term in enumerate(terms) if term.sets_rates]
+        if setters and setters != [0]:
+            raise ValueError("a term that assigns the rates (hydro) must be the first and only such term")
+        self.kernel, self.domain, self.gradient, self.eos = kernel, domain, gradient, eos
+        self.nb = float(nb)
+        self.eta = eta_from_nb(nb, domain.ndim)
+        self.search = NeighbourSearch(kernel, domain, self.eta, h_tol)
+        self.terms = list(terms)
+        self.cij = np.zeros((0, 6)).T
+        self.dt_part = np.zeros(0)
+        self._kept: _KeptGeometry | None = None
+
+    @classmethod
+    def from_config(cls, cfg) -> "Step":
+        """The step a configuration describes: kernel, box, gradient scheme, EOS and the terms
+        its groups switch on (hydro unless ``evolve = 'energy_only'``; self-gravity with
+        &gravity enabled; conduction with &conduction enabled)."""
+        from pysph_iad.terms.conduction import Conduction
+        from pysph_iad.terms.gravity import SelfGravity
+        from pysph_iad.terms.hydro import Hydro
+
+        d, sph = cfg.domain, cfg.sph
+        kernel = Kernel.build(sph.kernel, sph.kernel_index, d.ndim, sph.ntab)
+        domain = Domain.make(d.ndim, d.box_lo, d.box_hi, d.periodic)
+        terms: list[Term] = []
+        if cfg.run.evolve == "full":
+            terms.append(Hydro.from_config(cfg))
+            if cfg.gravity.enabled:
+                if not domain.is_open:
+                    raise ValueError("self-gravity needs an open box (no periodic axis)")
+                terms.append(SelfGravity.from_config(cfg, kernel))
+        if cfg.conduction.enabled:
+            terms.append(Conduction.from_config(cfg))
+        return cls(kernel, domain, GradientScheme(sph.scheme, sph.beta0, sph.iad_cond_min),
+                   sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms)
+
+    # --- what the terms need -----------------------------------------------------------------
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """Fields beyond the base set that the terms need."""
+        return tuple(dict.fromkeys(f for term in self.terms for f in term.fields))
+
+    @property
+    def moves_particles(self) -> bool:
+        return any(term.moves_particles for term in self.terms)
+
+    def term(self, name: str) -> Term | None:
+        return next((t for t in self.terms if t.name == name), None)
+
+    @property
+    def geometry(self) -> Geometry:
+        return Geometry(self.kernel, self.domain, self.search, self.cij, self.gradient.id)
+
+    # --- the phases, each usable alone (tests and benchmarks call them) -----------------
+    def iad(self, state: ParticleState) -> int:
+        """The IAD coefficients (and, for every scheme but std, the exact lists: the pass
+        filters the superset ones as it goes); returns the number of fall-backs."""
+        if self.cij.shape[1] != state.n:
+            self.cij = np.zeros((state.n, 6)).T
+        if self.gradient.scheme == "std":
+            state.iad_fallback[:] = 0
+            return 0
+        s, d = self.search, self.domain
+        return int(_core.iad_coefficients(
+            d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
+            d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
+            self.gradient.beta0, self.gradient.iad_cond_min, self.cij, state.iad_fallback))
+
+    def _geometry(self, state: ParticleState, t: dict[str, float]) -> None:
+        """Tree (the state put in its order), superset lists, density and h, exact lists."""
+        s = self.search
+        t0 = time.perf_counter()
+        s.sort(state)
+        t["tree"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        s.lists(state, SLACK)
+        t["lists"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        nfail = s.density(state, use_lists=True)
+        t["density"] = time.perf_counter() - t0
+        if nfail:
+            raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
+                                 f"(h limited to {self.domain.hmax():.3g} by the periodic box?)")
+        t0 = time.perf_counter()
+        if s.hratio_max > SLACK:
+            s.lists(state)      # some h grew past the slack: walk again, exactly
+        elif self.gradient.scheme == "std":
+            s.filter(state)
+        # else: the IAD pass shrinks the superset lists to the exact ones as it goes
+        t["lists"] += time.perf_counter() - t0
+
+    def _iad_pass(self, state: ParticleState, t: dict[str, float]) -> int:
+        t0 = time.perf_counter()
+        nfall = self.iad(state)
+        t["iad"] = time.perf_counter() - t0
+        return nfall
+
+    def _kept_geometry(self, state: ParticleState, t: dict[str, float]) -> int:
+        """No term moves the particles: the geometry of the first evaluation, recomputed only
+        if the particles are not exactly where they were, or their masses changed (a new set,
+        or a caller that moved them). Returns the IAD fall-back count."""
+        g = self._kept
+        if (g is None or g.pos.shape != state.pos.shape or not np.array_equal(g.pos, state.pos)
+                or not np.array_equal(g.mass, state.mass)):
+            self._geometry(state, t)
+            self._eos(state, t)
+            nfall = self._iad_pass(state, t)
+            self._kept = _KeptGeometry(state.pos.copy(), state.mass.copy(),
+                                       {k: getattr(state, k).copy() for k in _GEOMETRY_FIELDS}, nfall)
+            return nfall
+        for name, saved in g.saved.items():
+            getattr(state, name)[:] = saved
+        self._eos(state, t)
+        return g.n_fallback
+
+    def _eos(self, state: ParticleState, t: dict[str, float]) -> None:
+        t0 = time.perf_counter()
+        self.eos.update(state, state.u_pred)
+        t["eos"] = time.perf_counter() - t0
+
+    # --- the whole evaluation -----------------------------------------------------------
+    def compute(self, state: ParticleState, predicted: bool = False) -> ForceReport:
+        """Accelerations and du/dt for the state at its positions. The forces are evaluated
+        with ``state.vel_pred`` and ``state.u_pred``: the integrator's predicted values when
+        ``predicted``, else (a state at rest in time: set-up, restart, relaxation) copies of
+        vel and u. Puts the state in tree order. Raises RuntimeFailure on an unphysical state."""
+        state.ensure_fields(self.fields)
+        if not predicted:
+            state.vel_pred[:] = state.vel
+            state.u_pred[:] = state.u
+        t: dict[str, float] = {}
+        if self.moves_particles:
+            self._geometry(state, t)
+            self._eos(state, t)
+            nfall = self._iad_pass(state, t)
+        else:
+            nfall = self._kept_geometry(state, t)
+        if not predicted and self.eos.barotropic:
+            state.u[:] = state.u_pred     # the EOS has set u from rho
+        geo = self.geometry
+        if not (self.terms and self.terms[0].sets_rates):
+            state.acc[:] = 0.0
+            state.dudt[:] = 0.0
+        for term in self.terms:
+            t0 = time.perf_counter()
+            term.apply(state, geo, t)
+            key = term.phase or term.name
+            t[key] = t.get(key, 0.0) + time.perf_counter() - t0
+        if self.eos.barotropic:
+            state.dudt[:] = 0.0   # u is a function of rho: the EOS sets it, nothing integrates it
+        t0 = time.perf_counter()
+        limit = self.timestep(state, geo)
+        t["timestep"] = time.perf_counter() - t0
+        if not (np.isfinite(limit.dt) and np.all(np.isfinite(state.acc)) and np.all(np.isfinite(state.dudt))):
+            raise RuntimeFailure("non-finite acceleration or du/dt")
+        state.forces_valid = True
+        nn = state.nneigh
+        return ForceReport(dt=limit.dt, dt_criterion=limit.criterion, n_fallback=nfall,
+                           nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()),
+                           nneigh_max=int(nn.max()), pairs=self.search.pairs, timings=t)
+
+    def timestep(self, state: ParticleState, geo: Geometry | None = None) -> TimestepLimit:
+        """The smallest of the terms' limits (per particle in ``self.dt_part``); with no
+        limit at all (nothing moves, nothing diffuses) the largest float, criterion 'none'."""
+        geo = geo or self.geometry
+        if self.dt_part.shape != (state.n,):
+            self.dt_part = np.zeros(state.n)
+        self.dt_part[:] = np.finfo(np.float64).max
+        limit = TimestepLimit(float(self.dt_part[0]) if state.n else np.inf, "none", 0)
+        for term in self.terms:
+            lim = term.limit_timestep(state, geo, self.dt_part)
+            if lim is not None:
+                limit = lim
+        return limit
+
+    def energy_rate(self, state: ParticleState) -> float:
+        """The power the external terms exchange with the gas (0 for a closed system)."""
+        return float(sum(term.energy_rate(state) for term in self.terms))
+
+
+def set_threads(n: int) -> int:
+    """Set the OpenMP thread count (0 keeps the default); returns the count in force."""
+    return int(_core.omp_threads(int(n)))

@@ -1,0 +1,71 @@
+"""The force-term interface.
+
+A step (:class:`pysph_iad.step.Step`) first computes the geometry every term may read (tree
+order, neighbour lists, h, rho, Omega, the IAD coefficients) and the EOS, then calls each of
+its terms in order. A term:
+
+* ``fields``: the particle fields it needs beyond the base set (allocated in every state the
+  step sees, so they are in snapshots and restarts too);
+* ``moves_particles``: whether it accelerates the particles (a step with no such term keeps
+  them where they are, and their geometry is computed once);
+* ``sets_rates``: True for a term that assigns acc and du/dt instead of adding to them (the
+  hydro term's pair loop writes them whole); it must then come first;
+* ``apply(state, geo, t)``: adds its acceleration to ``state.acc`` and its heating rate to
+  ``state.dudt``; ``t`` gathers wall-clock timings by phase name;
+* ``limit_timestep(state, geo, dt_part)``: lowers the per-particle step ``dt_part`` to its
+  own limit; returns a :class:`TimestepLimit` when that limit now sets the global minimum,
+  else None;
+* ``energy_rate(state)``: the rate at which it takes energy out of (or puts into) the
+  system, for an external force whose work must close the energy budget (0 for the
+  conservative internal terms, whose energy is in the state).
+Phantom's ``externalforces`` and SWIFT's ``src/potential/`` are the models.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from pysph_iad.kernels import Kernel
+from pysph_iad.neighbours import Domain, NeighbourSearch
+from pysph_iad.state import ParticleState
+
+
+@dataclass
+class Geometry:
+    """What the step computed before the terms: the search (tree, lists), the kernel, the
+    domain, the IAD coefficients (6, N) of the run's gradient scheme and its id."""
+
+    kernel: Kernel
+    domain: Domain
+    search: NeighbourSearch
+    cij: np.ndarray
+    scheme_id: int
+
+
+@dataclass(frozen=True)
+class TimestepLimit:
+    dt: float
+    criterion: str
+    particle: int   # 0-based index (in the state's current order) of the limiting particle
+
+
+class Term:
+    """Base class of the force terms (see the module doc)."""
+
+    name: ClassVar[str] = "term"
+    phase: ClassVar[str] = ""          # its key in the step's timings (default: the name)
+    fields: tuple[str, ...] = ()
+    moves_particles: bool = True
+    sets_rates: bool = False
+
+    def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
+        raise NotImplementedError
+
+    def limit_timestep(self, state: ParticleState, geo: Geometry,
+                       dt_part: np.ndarray) -> TimestepLimit | None:
+        return None
+
+    def energy_rate(self, state: ParticleState) -> float:
+        return 0.0
