@@ -45,3 +45,7 @@ py.extension_module('_core',
 
 # the pure-Python package, whatever modules it holds
 install_subdir('pysph_iad', install_dir: py.get_install_dir(), exclude_directories: ['__pycache__'])
+
+# the shipped namelists, as package data (pysph_iad/inputs/*.nml in an installed copy; an
+# editable install maps them to this tree's inputs/): pysph_iad.shipped finds them
+install_subdir('inputs', install_dir: py.get_install_dir() / 'pysph_iad')
