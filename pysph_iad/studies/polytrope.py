@@ -35,10 +35,10 @@ from pysph_iad.loader import load_config
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
 from pysph_iad.driver import run
 from pysph_iad.errors import PysphError
+from pysph_iad.shipped import shipped_namelist
 from pysph_iad.scenes import polytrope as polytrope_scene
 from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
 
-INPUTS = Path(__file__).resolve().parents[2] / "inputs"
 NAMELISTS = {1.5: "polytrope_n1.5.nml", 2.5: "polytrope_n2.5.nml"}
 SCHEMES = ("iad0", "std", "iad0_vector")
 MODEL = {(1.5, "iad0"): "E1", (1.5, "std"): "E2", (1.5, "iad0_vector"): "E3",
@@ -69,12 +69,15 @@ def _scene_overrides(particles: int | None, relax: str | None) -> dict:
 
 def case_config(index: float, scheme: str, particles: int | None = None, quick: bool = False,
                 fraction: float | None = None, relax: str | None = None,
-                inputs: Path = INPUTS) -> Config:
+                inputs: Path | None = None) -> Config:
     """The shipped namelist with the scheme (and particles) set; ``fraction`` runs only that
     fraction of its t_end (``quick``: QUICK_PERIODS and QUICK_PARTICLES unless given)."""
-    path = inputs / NAMELISTS[index]
-    if not path.is_file():
-        raise PysphError(f"{path} not found: the study runs the shipped namelists (inputs/)")
+    if inputs is None:  # the shipped copy, wherever the package is installed
+        path = shipped_namelist(NAMELISTS[index])
+    else:
+        path = Path(inputs) / NAMELISTS[index]
+        if not path.is_file():
+            raise PysphError(f"{path} not found")
     over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}}
     if quick:
         particles = particles or QUICK_PARTICLES

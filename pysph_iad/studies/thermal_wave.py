@@ -34,10 +34,10 @@ from pysph_iad.config import Config
 from pysph_iad.loader import load_config
 from pysph_iad.driver import run
 from pysph_iad.errors import PysphError
+from pysph_iad.shipped import shipped_namelist
 from pysph_iad.scenes import thermal_wave as tw
 from pysph_iad.io.snapshot import read_snapshot
 
-INPUTS = Path(__file__).resolve().parents[2] / "inputs"
 NAMELISTS = {"lattice": "thermal_wave.nml", "perturbed": "thermal_wave_perturbed.nml"}
 FIGURES = {"lattice": "thermal_wave_fig15_lattice.png", "perturbed": "thermal_wave_fig16_perturbed.png"}
 SCHEMES = ("std", "iad0")
@@ -59,11 +59,14 @@ class Case:
 
 
 def case_config(distribution: str, nb: float, scheme: str, nside: int | None = None,
-                inputs: Path = INPUTS) -> Config:
+                inputs: Path | None = None) -> Config:
     """The shipped namelist of the distribution with nb and scheme (and nside) overridden."""
-    path = inputs / NAMELISTS[distribution]
-    if not path.is_file():
-        raise PysphError(f"{path} not found: the study runs the shipped namelists (inputs/)")
+    if inputs is None:  # the shipped copy, wherever the package is installed
+        path = shipped_namelist(NAMELISTS[distribution])
+    else:
+        path = Path(inputs) / NAMELISTS[distribution]
+        if not path.is_file():
+            raise PysphError(f"{path} not found")
     over: dict = {"sph": {"nb": float(nb), "scheme": scheme}, "output": {"plots": False}}
     if nside is not None:
         over["thermal_wave"] = {"nside": int(nside)}
