@@ -97,6 +97,7 @@ def resolve_namelist(arg: str | PurePath) -> tuple[Path, bool]:
     if p.exists():  # a folder, say: the loader says why it is no namelist
         return p, False
     hint = _did_you_mean(name) if name is not None else ""
-    raise PysphError(f"{arg}: namelist file not found (relative to {Path.cwd()}) and no shipped "
+    where = "" if p.is_absolute() else f" (relative to {Path.cwd()})"
+    raise PysphError(f"{arg}: namelist file not found{where} and no shipped "
                      f"scene of that name{hint}; {_listing()} "
                      "(run one by name: python -m pysph_iad sedov)")
