@@ -179,3 +179,95 @@ def test_keys_into_a_closed_pipe(tmp_path) -> None:
     err = p.stderr.read()
     p.wait(timeout=60)
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+# --- shipped namelists: found by name or as inputs/<name>.nml from any folder ---------------
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = sorted(x.stem for x in (ROOT / "inputs").glob("*.nml"))
+
+
+def test_shipped_names_are_the_source_trees_inputs() -> None:
+    from pysph_iad.shipped import shipped_names, shipped_namelist
+    assert shipped_names() == SHIPPED
+    for name in SHIPPED:
+        assert shipped_namelist(name).read_text() == (ROOT / "inputs" / f"{name}.nml").read_text()
+        assert shipped_namelist(f"{name}.nml") == shipped_namelist(name)
+
+
+def test_no_scene_name_shadows_a_subcommand() -> None:
+    from pysph_iad.__main__ import SUBCOMMANDS
+    assert not set(SHIPPED) & set(SUBCOMMANDS)
+    assert not {s for s in SHIPPED if s.startswith("-")}
+
+
+@pytest.mark.parametrize("arg", ["sedov", "sedov.nml", "inputs/sedov.nml", "polytrope_n1.5",
+                                 "inputs/thermal_wave_perturbed.nml"])
+def test_resolve_a_shipped_namelist_from_another_folder(arg, tmp_path, monkeypatch) -> None:
+    from pysph_iad.shipped import resolve_namelist, shipped_namelist
+    monkeypatch.chdir(tmp_path)
+    path, shipped = resolve_namelist(arg)
+    assert shipped and path == shipped_namelist(Path(arg).name)
+    assert path.is_absolute() and path.is_file()
+
+
+def test_a_file_in_the_working_directory_wins(tmp_path, monkeypatch) -> None:
+    from pysph_iad.shipped import resolve_namelist
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "inputs").mkdir()
+    (tmp_path / "inputs" / "sedov.nml").write_text(TINY.format(plots=".false."))
+    (tmp_path / "sedov.nml").write_text(TINY.format(plots=".false."))
+    assert resolve_namelist("inputs/sedov.nml") == (Path("inputs/sedov.nml"), False)
+    assert resolve_namelist("sedov.nml") == (Path("sedov.nml"), False)
+    # a folder is no namelist: an earlier run's `--output sedov` does not hide the scene
+    (tmp_path / "sedov").mkdir()
+    assert resolve_namelist("sedov")[1]
+
+
+@pytest.mark.parametrize("arg", ["sedv", "inputs/nope.nml", "elsewhere/sedov.nml",
+                                 "inputs/sub/sedov.nml", "/no/such/sedov.nml"])
+def test_resolve_unknown_names_lists_the_shipped_ones(arg, tmp_path, monkeypatch) -> None:
+    from pysph_iad.errors import PysphError
+    from pysph_iad.shipped import resolve_namelist
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(PysphError) as e:
+        resolve_namelist(arg)
+    msg = str(e.value)
+    assert arg in msg and "not found" in msg and all(s in msg for s in SHIPPED), msg
+    assert ("did you mean 'sedov'" in msg) == (arg == "sedv"), msg
+
+
+def test_unknown_scene_name_on_the_command_line(tmp_path) -> None:
+    p = cli(tmp_path, "sedv", "--output", "out")
+    assert p.returncode == 1
+    no_traceback(p)
+    assert "did you mean 'sedov'" in p.stderr and "polytrope_n2.5" in p.stderr, p.stderr
+    assert p.stderr.count("\n") == 1, p.stderr  # one line
+    assert not list(tmp_path.iterdir())
+
+
+def test_list(tmp_path) -> None:
+    p = cli(tmp_path, "list")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert [ln.split()[0] for ln in lines[:len(SHIPPED)]] == SHIPPED
+    assert "Sedov-Taylor point blast, 3D" in p.stdout
+    assert not list(tmp_path.iterdir())
+
+
+def test_run_a_shipped_scene_by_name_from_another_folder(tmp_path) -> None:
+    p = cli(tmp_path, "sedov", "--max-steps", "1", "--threads", "1", "--output", "out")
+    assert p.returncode == 0, p.stderr
+    no_traceback(p)
+    assert p.stdout.splitlines()[0].startswith("namelist: ") and "(shipped)" in p.stdout
+    assert (tmp_path / "out" / "snapshot_0001.hdf5").is_file()
+
+
+def test_studies_need_no_source_tree_working_directory(tmp_path, monkeypatch) -> None:
+    from pysph_iad.shipped import shipped_namelist
+    from pysph_iad.studies import polytrope, thermal_wave
+    monkeypatch.chdir(tmp_path)
+    cfg = polytrope.case_config(2.5, "std", quick=True)
+    assert Path(cfg.path) == shipped_namelist("polytrope_n2.5") and cfg.scene.particles == 1000
+    cfg = thermal_wave.case_config("lattice", 25, "iad0", nside=8)
+    assert Path(cfg.path) == shipped_namelist("thermal_wave") and cfg.sph.nb == 25
