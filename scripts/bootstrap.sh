@@ -39,7 +39,7 @@ export PATH="$PWD/.venv/bin:$PATH"   # meson-python's editable rebuilds need mes
 "$VPY" -c "import pysph_iad._core" || { echo "bootstrap: the extension does not import" >&2; exit 1; }
 
 case "$action" in
-  setup) echo "bootstrap: ready; run scenes with .venv/bin/python -m pysph_iad inputs/<scene>.nml" ;;
+  setup) echo "bootstrap: ready; run scenes with .venv/bin/python -m pysph_iad sedov (or any NAMELIST; the shipped ones: .venv/bin/python -m pysph_iad list)" ;;
   test) exec "$VPY" -m pytest -q "$@" ;;
   validation) exec "$VPY" -m pytest -q -m validation "$@" ;;
   sedov) exec "$VPY" -m pysph_iad inputs/sedov.nml "$@" ;;
