@@ -1,9 +1,14 @@
 """Small particle sets shared by the tests (built in numpy; the solver under test is Fortran)."""
 from __future__ import annotations
 
+import contextlib
+import os
+import threading
+from collections.abc import Iterator
+
 import numpy as np
 
-from pysph_iad.hydro import Domain, HydroParams, HydroSolver
+from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
 from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
@@ -61,3 +66,47 @@ def brute_force_pairs(pos: np.ndarray, h: np.ndarray, dom: Domain) -> list[set[i
         hit = np.flatnonzero(r < 2 * np.maximum(h[a], h))
         out.append(set(hit[hit != a].tolist()))
     return out
+
+
+@contextlib.contextmanager
+def omp_threads(n: int) -> Iterator[None]:
+    """Run the block with n OpenMP threads, asserting the extension took the count (a build
+    without OpenMP answers 1 whatever is asked), and restore the count in force before."""
+    before = set_threads(0)                 # 0 changes nothing, it only reports
+    try:
+        assert set_threads(n) == n, f"the extension runs {set_threads(0)} threads, not {n}: built without OpenMP?"
+        yield
+        assert set_threads(0) == n          # nothing in the block reset it
+    finally:
+        set_threads(before)
+
+
+# Bounds on other_threads_cpu() across a call (test_threads.py, test_gravity.py). The worker's
+# share with 2 threads was >= 0.12 s there; 0.03 s (3 clock ticks) is a quarter of that, room
+# for a busy machine that preempts the worker. With 1 thread no worker runs: an idle pool thread
+# left by an earlier 2-thread call spins < 1 ms before it sleeps, so 0.02 s (2 ticks of sampled
+# accounting) is far above it, and the two bounds do not overlap.
+WORKER_MIN_2 = 0.03
+WORKER_MAX_1 = 0.02
+
+
+def other_threads_cpu() -> float | None:
+    """CPU seconds used so far by this process's OS threads other than the calling one (Linux
+    /proc; None elsewhere). OpenMP's worker threads are such threads: the difference across a
+    call shows whether its parallel regions really ran on more than the calling thread."""
+    me = threading.get_native_id()
+    try:
+        tids = os.listdir("/proc/self/task")
+    except OSError:
+        return None
+    ticks = 0
+    for tid in tids:
+        if int(tid) == me:
+            continue
+        try:
+            with open(f"/proc/self/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:                     # the thread ended meanwhile
+            continue
+        ticks += int(fields[11]) + int(fields[12])   # utime + stime (stat fields 14, 15)
+    return ticks / os.sysconf("SC_CLK_TCK")

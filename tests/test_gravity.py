@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from helpers import clustered_state
+from helpers import WORKER_MAX_1, WORKER_MIN_2, clustered_state, omp_threads, other_threads_cpu
 from pysph_iad.gravity import Gravity
-from pysph_iad.hydro import Domain, HydroParams, HydroSolver, set_threads
+from pysph_iad.hydro import Domain, HydroParams, HydroSolver
 from pysph_iad.kernels import Kernel
 from pysph_iad.state import ParticleState
 
@@ -253,18 +253,25 @@ def test_uniform_sphere_potential_energy(grav, kernel, capsys) -> None:
 # --- determinism ---------------------------------------------------------------------------
 
 def test_thread_count_and_input_order_independence(grav, kernel) -> None:
+    """1 and 2 threads give identical bits, and the 2-thread run was parallel: omp_threads
+    asserts set_threads(2) returned 2 (and restores the count before); the OpenMP worker's CPU
+    time across four tree + direct pairs was 0.00 s with 1 thread and 0.15 s with 2 (2 shared
+    cores, three runs)."""
     pos = clustered_state(3000, seed=31).pos
     n = pos.shape[0]
     mass = np.random.default_rng(32).uniform(0.5, 1.5, n) / n
     h = sph_h(pos, kernel)
-    before = set_threads(0)
-    try:
-        runs = []
-        for thr in (1, 2):
-            set_threads(thr)
+    runs, worker = [], {}
+    for thr in (1, 2):
+        with omp_threads(thr):
+            t0 = other_threads_cpu()
             runs.append((grav.tree(pos, mass, h), grav.direct(pos, mass, h)))
-    finally:
-        set_threads(before)
+            for _ in range(3):  # the pair takes ~0.08 s: repeat it so the CPU-time check has ticks to count
+                grav.tree(pos, mass, h), grav.direct(pos, mass, h)
+            if t0 is not None:
+                worker[thr] = other_threads_cpu() - t0
+    if worker:   # Linux: no worker ran with 1 thread, one did with 2 (bounds in helpers.py)
+        assert worker[1] <= WORKER_MAX_1 and worker[2] >= WORKER_MIN_2, worker
     for k in range(2):       # each target's sum runs in a fixed order: identical bits
         assert np.array_equal(runs[0][k].acc, runs[1][k].acc)
         assert np.array_equal(runs[0][k].phi, runs[1][k].phi)
