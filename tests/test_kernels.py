@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from scipy.spatial import cKDTree
 
 from pysph_iad.kernels import Kernel, eta_from_nb
 
@@ -58,6 +59,17 @@ def test_tau_coef_is_the_second_moment(ndim: int) -> None:
     assert k.tau_coef == pytest.approx(m2 / ndim, rel=1e-8)
 
 
-def test_eta_gives_the_neighbour_number() -> None:
-    assert 32 * math.pi / 3 * eta_from_nb(100, 3) ** 3 == pytest.approx(100)
-    assert 4 * math.pi * eta_from_nb(50, 2) ** 2 == pytest.approx(50)
+@pytest.mark.parametrize("ndim,nb", [(3, 100.0), (3, 60.0), (2, 50.0), (2, 30.0)])
+def test_eta_gives_the_neighbour_number(ndim: int, nb: float) -> None:
+    """h = eta (m/rho)^(1/d) with eta = eta_from_nb(nb): N uniform random points in a periodic
+    unit box (rho = 1, m = 1/N) have on average nb (N-1)/N others within 2h, counted here by an
+    independent k-d tree. The mean count is twice the number of pairs (Poisson-like, mean N nb/2)
+    over N, so its relative scatter is sqrt(2 / (nb N)): 1.0e-3 (nb 100) to 1.8e-3 (nb 30) for
+    N = 20000, matching the std over 10 seeds (0.95e-3 to 1.8e-3). tol = 1% is >= 5.5 sigma,
+    and an eta 1% off moves the count by 2% (2D) or 3% (3D)."""
+    n = 20000
+    x = np.random.default_rng(5).random((n, ndim))
+    m, rho = 1.0 / n, 1.0
+    h = eta_from_nb(nb, ndim) * (m / rho) ** (1.0 / ndim)
+    count = cKDTree(x, boxsize=1.0).query_ball_point(x, 2 * h, return_length=True) - 1  # not itself
+    assert count.mean() == pytest.approx(nb * (n - 1) / n, rel=0.01)
