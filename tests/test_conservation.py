@@ -15,7 +15,9 @@ def rates(state):
     m = state.mass[:, None]
     dp = (m * state.acc).sum(axis=0)
     dp_scale = (m * np.abs(state.acc)).sum()
-    dl = (m * np.cross(state.pos, state.acc)).sum(axis=0) + (m * np.cross(state.vel, state.vel)).sum(axis=0)
+    # L = sum r x m v, so dL/dt = sum (v x m v + r x m a) = sum r x m a: the v x v term is
+    # identically zero (it was added here and tested nothing), the forces carry all of dL/dt
+    dl = (m * np.cross(state.pos, state.acc)).sum(axis=0)
     dl_scale = (m * np.abs(np.cross(state.pos, state.acc))).sum()
     de = (state.mass * (np.einsum("ij,ij->i", state.vel, state.acc) + state.dudt)).sum()
     de_scale = (state.mass * np.abs(state.dudt)).sum()
