@@ -68,9 +68,15 @@ def layer_balance(scheme: str, lo: float, hi: float) -> float:
 def test_tensor_iad0_overestimates_the_pressure_gradient_below_the_surface() -> None:
     # the paper's section 2.3 (tau underfilled near the edge): measured in the layers at mass
     # fraction 0.7-0.9 and 0.9-0.97, iad0 -0.14 and -0.42 (pressure force above gravity),
-    # std -0.01 and +0.05; why the n = 5/2 star inflates with iad0 (README)
-    assert layer_balance("iad0", 0.9, 0.97) < -0.25 < -0.05 < layer_balance("std", 0.9, 0.97)
-    assert layer_balance("iad0", 0.7, 0.9) < -0.08 < layer_balance("std", 0.7, 0.9)
+    # std -0.01 and +0.05; why the n = 5/2 star inflates with iad0 (README). One bound per
+    # scheme and layer (the old chained form's -0.25 < -0.05 link compared two constants):
+    # outer layer: iad0's excess beyond 25% (measured 42%), std's under 5% (measured a 5%
+    # shortfall, 0.10 from the bound); inner layer: the schemes either side of -0.08 (iad0
+    # -0.137 is 0.06 beyond it, std -0.009 is 0.07 inside it)
+    assert layer_balance("iad0", 0.9, 0.97) < -0.25
+    assert layer_balance("std", 0.9, 0.97) > -0.05
+    assert layer_balance("iad0", 0.7, 0.9) < -0.08
+    assert layer_balance("std", 0.7, 0.9) > -0.08
 
 
 def test_measurement_of_a_stretched_star_is_close_to_the_model() -> None:

@@ -44,7 +44,11 @@ def test_n15_conserves_energy_and_momentum(scheme: str) -> None:
 
 def test_n15_iad0_radius_closer_than_std_and_noisier() -> None:
     iad0, std = result(1.5, "iad0"), result(1.5, "std")
-    assert abs(iad0["dr_s_tail"]) < 0.03 < 0.08 < abs(std["dr_s_tail"])  # measured 0.013, 0.106
+    # two bounds (the 0.03 < 0.08 link of the old chained form tested nothing): measured
+    # |dR_s/R_s| 0.013 (iad0), 0.106 (std). iad0 within 3% (2.3x its value); std's radius at
+    # least 8% off, as the paper's ~10% shrinkage (0.106 clears it by 25%)
+    assert abs(iad0["dr_s_tail"]) < 0.03
+    assert abs(std["dr_s_tail"]) > 0.08
     assert iad0["ekin_eint"] > 10 * std["ekin_eint"]   # the paper: 6e-4 against 3e-5
 
 
