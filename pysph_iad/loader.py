@@ -51,6 +51,10 @@ def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
             and built["run"].evolve == "energy_only" and not built["conduction"].enabled:
         problems.add("run", "evolve", "'energy_only' evolves u by conduction alone: set "
                      "&conduction enabled = .true. (and kappa > 0)")
+    if built["eos"] is not None and built["conduction"] is not None \
+            and built["eos"].kind == "polytrope" and built["conduction"].enabled:
+        problems.add("conduction", "enabled", "a barotropic EOS (kind = 'polytrope') fixes u by "
+                     "rho, so heat cannot be conducted: use kind = 'ideal'")
     if built["gravity"] is not None and built["domain"] is not None \
             and built["gravity"].enabled and any(built["domain"].periodic[:built["domain"].ndim]):
         problems.add("gravity", "enabled", "self-gravity needs an open box: set &domain periodic "

@@ -315,6 +315,8 @@ def test_conduction_defaults_are_off() -> None:
     ("&run scene = 'thermal_wave', t_end = 0.1, evolve = 'energy' /\n" + CON, "run", "evolve",
      "'energy' is not one of 'full', 'energy_only'"),
     (TW, "run", "evolve", "'energy_only' evolves u by conduction alone"),
+    (TW + CON + "&eos kind = 'polytrope', k_polytrope = 1 /", "conduction", "enabled",
+     "a barotropic EOS (kind = 'polytrope') fixes u by rho"),
     (TW + CON + "&thermal_wave distribution = 'random' /", "thermal_wave", "distribution",
      "'random' is not one of 'lattice', 'perturbed'"),
     (TW + CON + "&thermal_wave perturb = 0.6 /", "thermal_wave", "perturb",
