@@ -8,7 +8,7 @@ import numpy as np
 
 from pysph_iad import _core
 
-KERNEL_IDS = {"sinc": 1, "m4": 2}
+from pysph_iad.kinds import KERNEL_IDS
 
 
 @dataclass(frozen=True)

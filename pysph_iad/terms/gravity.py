@@ -14,7 +14,7 @@ from pysph_iad.terms.base import Geometry, Term
 @dataclass
 class SelfGravity(Term):
     gravity: Gravity
-    correction: bool = True
+    correction: bool
     name = "gravity"
     fields: tuple[str, ...] = field(default=("phi",))
 
