@@ -6,7 +6,32 @@
 ! Fortran-contiguous of the right dtype; the extension is built with
 ! F2PY_REPORT_ON_ARRAY_COPY=1, so any copy f2py does make is reported on stderr (a test checks
 ! that a whole step makes none). Nothing is kept between calls. Kinds are literal (real(8))
-! because f2py maps only literal kinds; the modules' dp is kind(1.0d0), the same on gfortran.
+! because f2py maps only literal kinds; the modules' dp (sph_kinds) is kind(1.0d0), the same
+! on gfortran. The integer ids (scheme, EOS and kernel kinds) are sph_kinds' named
+! constants; named_constants returns them to Python.
+
+subroutine named_constants(scheme_std, scheme_iad0, scheme_vector, scheme_hybrid, eos_ideal, &
+                           eos_polytrope, kernel_sinc, kernel_m4)
+  ! The ids of sph_kinds, so that the Python side derives its name -> id tables (the
+  ! `scheme`, `kind` and kernel `kind` arguments below) from the Fortran instead of repeating
+  ! the numbers.
+  ! (renamed on use: Fortran names are case-blind, so the dummies would clash with them)
+  use sph_kinds, only: id_std => SCHEME_STD, id_iad0 => SCHEME_IAD0, &
+                       id_vector => SCHEME_IAD0_VECTOR, id_hybrid => SCHEME_HYBRID, &
+                       id_ideal => EOS_IDEAL, id_polytrope => EOS_POLYTROPE, &
+                       id_sinc => KERNEL_SINC, id_m4 => KERNEL_M4
+  implicit none
+  integer, intent(out) :: scheme_std, scheme_iad0, scheme_vector, scheme_hybrid
+  integer, intent(out) :: eos_ideal, eos_polytrope, kernel_sinc, kernel_m4
+  scheme_std = id_std
+  scheme_iad0 = id_iad0
+  scheme_vector = id_vector
+  scheme_hybrid = id_hybrid
+  eos_ideal = id_ideal
+  eos_polytrope = id_polytrope
+  kernel_sinc = id_sinc
+  kernel_m4 = id_m4
+end subroutine named_constants
 
 subroutine omp_threads(nset, nmax)
   !$ use omp_lib
@@ -57,6 +82,16 @@ subroutine kernel_interp(m, v, ntab, tab, w, dw)
     call kernel_lookup(v(i), ntab, tab, w(i), dw(i))
   end do
 end subroutine kernel_interp
+
+subroutine tree_capacity(n, leafsize, maxnode)
+  ! The node capacity build_tree needs for n particles with this leafsize (exact for distinct
+  ! positions; coincident ones make fewer nodes): size the node arrays with it.
+  use sph_tree, only: capacity => tree_capacity
+  implicit none
+  integer, intent(in) :: n, leafsize
+  integer, intent(out) :: maxnode
+  maxnode = capacity(n, leafsize)
+end subroutine tree_capacity
 
 subroutine build_tree(n, ndim, pos, leafsize, maxnode, order, node_lo, node_hi, node_start, &
                       node_end, node_child, nnode, ierr)
@@ -127,26 +162,27 @@ end subroutine neighbour_lists
 subroutine filter_lists(n, pos, h, boxsize, periodic, noff, nnb, nl, nlist)
   ! Shrink superset lists (built with slack > 1) to the exact symmetric neighbours of the
   ! current h, in place: afterwards nnb(a) entries of each segment are valid.
-  use sph_tree, only: list_filter
+  use sph_neighbours, only: filter_all
   implicit none
   integer, intent(in) :: n, nl, periodic(3)
   real(8), intent(in) :: pos(3, n), h(n), boxsize(3)
   integer(8), intent(in) :: noff(n + 1)
   integer, intent(inout) :: nnb(n), nlist(nl)
-  integer :: a
-  !$omp parallel do schedule(dynamic, 256) default(none) private(a) &
-  !$omp shared(n, pos, h, boxsize, periodic, noff, nnb, nlist)
-  do a = 1, n
-    call list_filter(a, n, pos, h, boxsize, periodic, noff(a), nnb(a), nlist)
-  end do
-  !$omp end parallel do
+  call filter_all(n, pos, h, boxsize, periodic, noff, nnb, nl, nlist)
 end subroutine filter_lists
 
 subroutine iad_coefficients(n, ndim, pos, mass, rho, h, noff, nnb, nl, nlist, boxsize, periodic, ntab, &
-                            tab, scheme, tau_coef, beta0, cond_min, cij, fallback, nfallback)
+                            tab, scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
+  ! The IAD0 coefficients c_ij = tau^-1 per particle (symmetric: xx, yy, zz, xy, xz, yz) and
+  ! the fallback flags. filter_lists = 1: the lists are the step's superset (slack > 1) and
+  ! this pass also shrinks them in place to the exact symmetric neighbours of the current h
+  ! (sph_neighbours' list_filter, called per particle inside the IAD loop: the step needs no
+  ! separate filter_lists pass); nnb then holds the exact counts. filter_lists = 0: the lists
+  ! are left as they are (already exact, or kept as a superset); c is the same either way,
+  ! since pairs beyond 2 h_a carry no weight in tau.
   use sph_iad, only: iad_matrix
   implicit none
-  integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3)
+  integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), filter_lists
   integer(8), intent(in) :: noff(n + 1)
   integer, intent(inout) :: nnb(n), nlist(nl)
   real(8), intent(in) :: pos(3, n), mass(n), rho(n), h(n), boxsize(3), tab(4, ntab)
@@ -155,7 +191,7 @@ subroutine iad_coefficients(n, ndim, pos, mass, rho, h, noff, nnb, nl, nlist, bo
   integer, intent(inout) :: fallback(n)
   integer, intent(out) :: nfallback
   call iad_matrix(n, ndim, pos, mass, rho, h, noff, nnb, nlist, nl, boxsize, periodic, ntab, tab, &
-                  scheme, tau_coef, beta0, cond_min, cij, fallback, nfallback)
+                  scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
 end subroutine iad_coefficients
 
 subroutine eos(kind, params, n, rho, u, pres, cs, nbad)

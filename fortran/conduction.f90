@@ -11,7 +11,7 @@
 ! to the vector form where it is not), so with (T_a - T_b) a hotter particle loses heat. The
 ! paper prints (T_b - T_a), which with r_ab = x_a - x_b would pump heat from cold to hot;
 ! tests/test_conduction.py settles it: the hot side cools.
-! The pair term needs only the scalar r_ab . G~_ab / r_ab^2: STD (dW_a/dr + dW_b/dr)/(2 r),
+! The pair term needs only the scalar r_ab . G~_ab / r_ab^2 (sph_gradient's pair_radial_gradient): STD (dW_a/dr + dW_b/dr)/(2 r),
 ! IAD0 -(W_a r^T c_a r + W_b r^T c_b r)/(2 r^2), both even in r_ab and symmetric in a <-> b, so
 ! the term seen from b is exactly minus the one seen from a: sum m u is conserved to round-off.
 ! Time step (explicit diffusion): dt_a = C_cond rho_a c_v,a h_a^2 / kappa_a, i.e. C_cond h^2 /
@@ -25,14 +25,17 @@
 ! kappa and c_v are per particle so that a temperature-dependent conductivity can follow.
 module sph_conduction
   !$ use omp_lib
-  use sph_kernels, only: dp, kernel_lookup
+  use sph_kinds, only: dp, SCHEME_STD
+  use sph_kernels, only: kernel_lookup
   use sph_tree, only: min_image
-  use sph_iad, only: SCHEME_STD
   implicit none
   private
   public :: conduction_rates, conduction_dt_limit
 
 contains
+
+  ! the pair geometry and gradient operator (sph_gradient), compiled into this module
+  include 'gradient.f90'
 
   subroutine conduction_rates(n, ndim, pos, mass, rho, h, u, c_v, kappa, cij, noff, nnb, nlist, nl, &
                               boxsize, periodic, ntab, tab, scheme, dudt)
@@ -46,7 +49,7 @@ contains
     real(dp), allocatable :: temp(:), hinv(:), hnorm(:)
     integer :: a, b
     integer(8) :: k
-    real(dp) :: xa(3), dx(3), r2, r, wa, dwa, wb, dwb, ca(6), cb(6), qa, qb, rdotg, dua, ta, ka
+    real(dp) :: xa(3), dx(3), r2, r, ca(6), rdotg, dua, ta, ka
     logical :: std
 
     std = (scheme == SCHEME_STD)
@@ -54,7 +57,7 @@ contains
     !$omp parallel default(none) &
     !$omp shared(n, ndim, pos, mass, rho, h, u, c_v, kappa, cij, noff, nnb, nlist, boxsize, periodic, &
     !$omp        ntab, tab, dudt, std, temp, hinv, hnorm) &
-    !$omp private(a, b, k, xa, dx, r2, r, wa, dwa, wb, dwb, ca, cb, qa, qb, rdotg, dua, ta, ka)
+    !$omp private(a, b, k, xa, dx, r2, r, ca, rdotg, dua, ta, ka)
     !$omp do schedule(static)
     do a = 1, n
       temp(a) = u(a)/c_v(a)
@@ -71,25 +74,10 @@ contains
       dua = 0.0_dp
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
-        dx = xa - pos(:, b)
-        call min_image(dx, boxsize, periodic)
-        r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+        call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
         if (r2 <= 0.0_dp) cycle      ! coincident particles exchange no heat (no direction)
-        r = sqrt(r2)
-        call kernel_lookup(r*hinv(a), ntab, tab, wa, dwa)
-        call kernel_lookup(r*hinv(b), ntab, tab, wb, dwb)
-        if (std) then
-          ! r_ab . grad_a W_ab(h) / r_ab^2 = (dW/dr)/r   (eq. 24)
-          rdotg = 0.5_dp*(dwa*hnorm(a)*hinv(a) + dwb*hnorm(b)*hinv(b))/r
-        else
-          ! r_ab . A_ab(h_a) = -W_ab(h_a) r_ab^T c_a r_ab   (eq. 25)
-          cb = cij(:, b)
-          qa = ca(1)*dx(1)*dx(1) + ca(2)*dx(2)*dx(2) + ca(3)*dx(3)*dx(3) &
-               + 2.0_dp*(ca(4)*dx(1)*dx(2) + ca(5)*dx(1)*dx(3) + ca(6)*dx(2)*dx(3))
-          qb = cb(1)*dx(1)*dx(1) + cb(2)*dx(2)*dx(2) + cb(3)*dx(3)*dx(3) &
-               + 2.0_dp*(cb(4)*dx(1)*dx(2) + cb(5)*dx(1)*dx(3) + cb(6)*dx(2)*dx(3))
-          rdotg = -0.5_dp*(wa*hnorm(a)*qa + wb*hnorm(b)*qb)/r2
-        end if
+        rdotg = pair_radial_gradient(std, dx, r2, r, hinv(a), hnorm(a), ca, hinv(b), hnorm(b), &
+                                     cij(:, b), ntab, tab)
         dua = dua + mass(b)/rho(b)*(ka + kappa(b))*(ta - temp(b))*rdotg
       end do
       dudt(a) = dudt(a) + dua/rho(a)

@@ -7,7 +7,8 @@
 ! Omega_a = 1 - (dh_a/drho_a) sum_b m_b dW_ab(h_a)/dh_a = 1 + h_a/(d rho_a) sum_b m_b dW/dh.
 module sph_density
   !$ use omp_lib
-  use sph_kernels, only: dp, kernel_lookup
+  use sph_kinds, only: dp
+  use sph_kernels, only: kernel_lookup
   use sph_tree, only: tree_gather, min_image
   implicit none
   private

@@ -1,17 +1,16 @@
 ! sph_eos: equations of state behind one interface.
 !
-! eos_update(kind, params, rho, u) -> P, c_s for every particle. kind 1 is the ideal gas
-! P = (gamma - 1) rho u (params(1) = gamma); kind 2 a polytrope P = K rho^gamma
+! eos_update(kind, params, rho, u) -> P, c_s for every particle. kind EOS_IDEAL (sph_kinds)
+! is the ideal gas P = (gamma - 1) rho u (params(1) = gamma); EOS_POLYTROPE P = K rho^gamma
 ! (params(1) = gamma, params(2) = K), whose u follows P/((gamma-1) rho). Later issues add a
 ! tabulated nuclear EOS (Lattimer-Swesty style) as another kind with its table passed in.
 ! Returns the number of particles whose state is unphysical (rho <= 0, u < 0 or NaN), so the
 ! driver can stop with a clear message instead of carrying NaN forward.
 module sph_eos
-  use sph_kernels, only: dp
+  use sph_kinds, only: dp, EOS_POLYTROPE
   implicit none
   private
   public :: eos_update
-  integer, parameter, public :: EOS_IDEAL = 1, EOS_POLYTROPE = 2
 
 contains
 

@@ -9,18 +9,22 @@
 ! cancel and momentum is conserved to round-off for every scheme.
 ! Pi_ab (eqs. 12-13): (-alpha c_ab mu_ab + beta mu_ab^2)/rho_ab for approaching pairs,
 ! mu_ab = h_ab (r_ab . v_ab)/(r_ab^2 + 0.01 h_ab^2).
+! G_a, G_b come from sph_gradient's pair operator (the same for every scheme).
 ! Each particle sums over its whole symmetric list, so threads never write to one another's
 ! particles (no atomics) and the sums do not depend on the thread count.
 module sph_forces
   !$ use omp_lib
-  use sph_kernels, only: dp, kernel_lookup
+  use sph_kinds, only: dp, SCHEME_STD
+  use sph_kernels, only: kernel_lookup
   use sph_tree, only: min_image
-  use sph_iad, only: SCHEME_STD
   implicit none
   private
   public :: hydro_forces, timestep_criteria
 
 contains
+
+  ! the pair geometry and gradient operator (sph_gradient), compiled into this module
+  include 'gradient.f90'
 
   subroutine hydro_forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                           boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax)
@@ -34,9 +38,9 @@ contains
     real(dp), allocatable :: prho2(:), hinv(:), hnorm(:)
     integer :: a, b
     integer(8) :: k
-    real(dp) :: xa(3), vxa(3), ha, hainv, hbinv, pa, dx(3), dv(3), r2, r, rinv, wa, dwa, wb, dwb
-    real(dp) :: ga(3), gb(3), gbar(3), vdotr, hab, mu, piab, acca(3), dua, mum, ca(6), cb(6)
-    real(dp) :: hda, hdb, fpa, fpb
+    real(dp) :: xa(3), vxa(3), ha, hainv, pa, dx(3), dv(3), r2, r
+    real(dp) :: ga(3), gb(3), gbar(3), vdotr, hab, mu, piab, acca(3), dua, mum, ca(6)
+    real(dp) :: hda, fpa, fpb
     logical :: std
 
     std = (scheme == SCHEME_STD)
@@ -44,8 +48,8 @@ contains
     !$omp parallel default(none) &
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm) &
-    !$omp private(a, b, k, xa, vxa, ha, hainv, hbinv, pa, dx, dv, r2, r, rinv, wa, dwa, wb, dwb, &
-    !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, cb, hda, hdb, fpa, fpb)
+    !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
+    !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb)
     !$omp do schedule(static)
     do a = 1, n
       prho2(a) = pres(a)/(omega(a)*rho(a)*rho(a))
@@ -68,34 +72,8 @@ contains
       mum = 0.0_dp
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
-        dx = xa - pos(:, b)
-        call min_image(dx, boxsize, periodic)
-        r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-        r = sqrt(r2)
-        hbinv = hinv(b)
-        hdb = hnorm(b)
-        call kernel_lookup(r*hainv, ntab, tab, wa, dwa)
-        call kernel_lookup(r*hbinv, ntab, tab, wb, dwb)
-        if (std) then
-          if (r2 > 0.0_dp) then
-            rinv = 1.0_dp/r
-          else
-            rinv = 0.0_dp      ! coincident particles: the gradient vanishes by symmetry
-          end if
-          ga = dwa*hda*hainv*rinv*dx
-          gb = dwb*hdb*hbinv*rinv*dx
-        else
-          ! A_ab(h_a) = c_a (x_b - x_a) W_ab(h_a) = -c_a dx W_a (eq. 6)
-          cb = cij(:, b)
-          wa = wa*hda
-          wb = wb*hdb
-          ga(1) = -wa*(ca(1)*dx(1) + ca(4)*dx(2) + ca(5)*dx(3))
-          ga(2) = -wa*(ca(4)*dx(1) + ca(2)*dx(2) + ca(6)*dx(3))
-          ga(3) = -wa*(ca(5)*dx(1) + ca(6)*dx(2) + ca(3)*dx(3))
-          gb(1) = -wb*(cb(1)*dx(1) + cb(4)*dx(2) + cb(5)*dx(3))
-          gb(2) = -wb*(cb(4)*dx(1) + cb(2)*dx(2) + cb(6)*dx(3))
-          gb(3) = -wb*(cb(5)*dx(1) + cb(6)*dx(2) + cb(3)*dx(3))
-        end if
+        call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
+        call pair_gradients(std, dx, r, hainv, hda, ca, hinv(b), hnorm(b), cij(:, b), ntab, tab, ga, gb)
         dv = vxa - vel(:, b)
         vdotr = dv(1)*dx(1) + dv(2)*dx(2) + dv(3)*dx(3)
         piab = 0.0_dp

@@ -21,7 +21,8 @@
 ! profile (M(<r) = int W d^3r), tabulated per kernel (sinc of any index or M4: the table is
 ! integrated from the kernel shape and checked against M4's closed forms), Newtonian beyond
 ! 2 max(h_a, h_b). phi_a = G sum_{b/=a} m_b phi_ab, E_pot = (1/2) sum m_a phi_a.
-! The conservative correction term (grav_correction) comes from the SPH neighbour lists,
+! The conservative correction term (grav_correction) comes from the SPH neighbour lists (its
+! kernel gradients from the STD form of the pair operator of gradient.f90),
 ! rho and Omega: with it, dE/dt = 0 for E = kinetic + thermal + E_pot while h follows rho.
 ! A fixed softening is the same code with h = eps for all particles (and no correction).
 ! Why adaptive: an energy check, a pressureless cold collapse of a uniform sphere (jittered
@@ -37,11 +38,22 @@
 ! dt halves); with nb = 50 single particles' h jump by up to 12x in one step to a second root
 ! of rho(h) = m (eta/h)^3 (3 neighbours), and E jumps with them: a property of the h solve.
 ! Not periodic: no Ewald sums (a self-gravitating scene must use an open box).
+! The same moments and walk also run on the neighbour search's k-d tree (grav_kdtree), so
+! that a hydro step need not build a second tree. Measured (Plummer, N = 2e4, sinc n = 5,
+! nb = 100, theta = 0.5, quadrupoles, groups of 16, 2 threads on a shared host): equal
+! accuracy (rms |da|/|a| 2.65e-4 against the octree's 2.69e-4, both vs direct summation) but
+! 2.6x the interactions (5077 direct + 562 multipole per particle against 1104 + 1063) and
+! 1.7x the time (270 ms against 158; the octree build it saves is a few ms of that), so the
+! octree stays the default (HydroParams.grav_shared_tree). The direct sums dominate: the
+! k-d nodes (median splits, leaves of up to 16) fail the softening-range test far more often;
+! why exactly is not yet measured.
 module sph_gravity
-  use sph_kernels, only: dp, pi, kernel_shape, kernel_lookup, simpson_weight
+  use sph_kinds, only: dp, pi
+  use sph_kernels, only: kernel_shape, kernel_lookup, simpson_weight
+  use sph_tree, only: min_image
   implicit none
   private
-  public :: grav_build_table, grav_lookup, grav_tree, grav_direct, grav_correction
+  public :: grav_build_table, grav_lookup, grav_tree, grav_kdtree, grav_direct, grav_correction
 
   !> Cells are split no further than this (coincident particles end in one larger leaf).
   integer, parameter :: max_depth = 60
@@ -66,6 +78,9 @@ module sph_gravity
   end type group_work
 
 contains
+
+  ! the pair geometry and gradient operator (sph_gradient), compiled into this module
+  include 'gradient.f90'
 
   subroutine work_init(w)
     class(group_work), intent(inout) :: w
@@ -282,12 +297,9 @@ contains
     real(dp), intent(out) :: acc(3, n), phi(n)
     integer, intent(out) :: nnode, ierr
     integer(8), intent(out) :: ninter_node, ninter_part
-    integer, allocatable :: order(:), ni(:, :), groups(:)
+    integer, allocatable :: order(:), ni(:, :)
     real(dp), allocatable :: xs(:, :), ms(:), hs(:), nr(:, :), cen(:, :), half(:)
-    type(group_work) :: lists
-    integer :: i, nn, np, ng, k, g, nm, nfar, nnear, nd
-    real(dp) :: ax(3), ph
-    logical :: quad
+    integer :: i
 
     ierr = 0
     ninter_node = 0
@@ -308,7 +320,79 @@ contains
     end do
     call node_moments(n, xs, ms, hs, theta, nnode, ni(:, 1:nnode), cen(:, 1:nnode), half(1:nnode), nr)
     deallocate (cen, half)
-    quad = use_quad /= 0
+    call walk_all(n, xs, ms, hs, order, nnode, ni, nr, use_quad /= 0, ngroup, ngtab, gtab, gconst, &
+                  acc, phi, ninter_node, ninter_part)
+  end subroutine grav_tree
+
+  !> The same moments and walk on the neighbour search's k-d tree (sph_tree), so that a step
+  !> builds one tree: pos, mass, h are in the tree order the Python side has permuted them
+  !> into after tree_build (node nd covers particles node_start(nd)..node_end(nd)), and acc,
+  !> phi come back in that order. The k-d nodes become the walk's nodes as they are: first
+  !> child node_child(1, nd), its sibling node_child(2, nd) (= first + 1), and the skip
+  !> pointers follow from the ids (children after parents). Their moments are computed
+  !> bottom-up as for the octree (node_moments); the opening radius uses the node's bounding
+  !> box for the cell, r_crit = s/theta + |com - c| with s its longest side and c its centre.
+  !> ierr = 1: out of memory.
+  subroutine grav_kdtree(n, pos, mass, h, gconst, theta, use_quad, ngroup, ngtab, gtab, nnode, &
+                         node_lo, node_hi, node_start, node_end, node_child, acc, phi, ninter_node, &
+                         ninter_part, ierr)
+    integer, intent(in) :: n, use_quad, ngroup, ngtab, nnode
+    real(dp), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
+    real(dp), intent(in) :: node_lo(3, nnode), node_hi(3, nnode)
+    integer, intent(in) :: node_start(nnode), node_end(nnode), node_child(2, nnode)
+    real(dp), intent(out) :: acc(3, n), phi(n)
+    integer, intent(out) :: ierr
+    integer(8), intent(out) :: ninter_node, ninter_part
+    integer, allocatable :: order(:), ni(:, :)
+    real(dp), allocatable :: nr(:, :), cen(:, :), half(:)
+    integer :: i, nd, c
+
+    ierr = 0
+    ninter_node = 0
+    ninter_part = 0
+    if (n <= 0) return
+    allocate (order(n), ni(NID, nnode), nr(NRD, nnode), cen(3, nnode), half(nnode), stat=ierr)
+    if (ierr /= 0) then
+      ierr = 1
+      return
+    end if
+    do i = 1, n
+      order(i) = i
+    end do
+    ni(I_NEXT, 1) = 0
+    do nd = 1, nnode
+      ni(I_START, nd) = node_start(nd)
+      ni(I_END, nd) = node_end(nd)
+      c = node_child(1, nd)
+      ni(I_FIRST, nd) = c
+      if (c /= 0) then
+        ! the parent's pointer is set (its id is lower): the second child skips to it
+        ni(I_NEXT, c) = node_child(2, nd)
+        ni(I_NEXT, node_child(2, nd)) = ni(I_NEXT, nd)
+      end if
+      cen(:, nd) = 0.5_dp*(node_lo(:, nd) + node_hi(:, nd))
+      half(nd) = 0.5_dp*maxval(node_hi(:, nd) - node_lo(:, nd))
+    end do
+    call node_moments(n, pos, mass, h, theta, nnode, ni, cen, half, nr)
+    deallocate (cen, half)
+    call walk_all(n, pos, mass, h, order, nnode, ni, nr, use_quad /= 0, ngroup, ngtab, gtab, gconst, &
+                  acc, phi, ninter_node, ninter_part)
+  end subroutine grav_kdtree
+
+  !> Accelerations and potentials of all targets (tree-order arrays xs, ms, hs; order maps
+  !> them back to the caller's order) from the nodes ni, nr: grouped walk (ngroup > 0) or
+  !> one walk per particle.
+  subroutine walk_all(n, xs, ms, hs, order, nnode, ni, nr, quad, ngroup, ngtab, gtab, gconst, acc, phi, &
+                      ninter_node, ninter_part)
+    integer, intent(in) :: n, nnode, ngroup, ngtab, order(n), ni(NID, nnode)
+    real(dp), intent(in) :: xs(3, n), ms(n), hs(n), nr(NRD, nnode), gtab(6, ngtab), gconst
+    logical, intent(in) :: quad
+    real(dp), intent(inout) :: acc(3, n), phi(n)
+    integer(8), intent(inout) :: ninter_node, ninter_part
+    integer, allocatable :: groups(:)
+    type(group_work) :: lists
+    integer :: i, nn, np, ng, k, g, nm, nfar, nnear, nd
+    real(dp) :: ax(3), ph
     if (ngroup <= 0) then
       ! one walk per target, in tree order (consecutive targets walk nearly the same nodes)
       !$omp parallel do schedule(dynamic, 64) default(none) private(i, ax, ph, nn, np) &
@@ -355,7 +439,7 @@ contains
     end do
     !$omp end do
     !$omp end parallel
-  end subroutine grav_tree
+  end subroutine walk_all
 
   !> Top-down octree: each cell with more than leafsize particles is split into its non-empty
   !> octants (a counting sort of its range of `order`), breadth first, so a parent's id is
@@ -810,17 +894,27 @@ contains
     integer(8), intent(in) :: noff(n + 1)
     integer, intent(in) :: nnb(n), nlist(nl)
     real(dp), intent(out) :: acc_corr(3, n), zeta(n)
+    integer, parameter :: open_box(3) = 0
+    real(dp), parameter :: no_box(3) = 0.0_dp, no_c(6) = 0.0_dp
+    real(dp), allocatable :: hinv(:), hnorm(:)
     integer :: a, b, k
-    real(dp) :: s, dx(3), r, v, fa, pot, dpdh, wa, dwa, wb, dwb, c, ax(3), za, zb
-    !$omp parallel default(none) private(a, b, k, s, dx, r, v, fa, pot, dpdh, wa, dwa, wb, dwb, c, ax, za, zb) &
-    !$omp shared(n, pos, mass, h, rho, omega, noff, nnb, nlist, ntab, tab, ngtab, gtab, gconst, acc_corr, zeta)
+    real(dp) :: s, dx(3), r2, r, v, fa, pot, dpdh, ga(3), gb(3), ax(3), za, zb
+    allocate (hinv(n), hnorm(n))
+    !$omp parallel default(none) private(a, b, k, s, dx, r2, r, v, fa, pot, dpdh, ga, gb, ax, za, zb) &
+    !$omp shared(n, pos, mass, h, rho, omega, noff, nnb, nlist, ntab, tab, ngtab, gtab, gconst, acc_corr, &
+    !$omp        zeta, hinv, hnorm)
+    !$omp do schedule(static)
+    do a = 1, n
+      hinv(a) = 1.0_dp/h(a)
+      hnorm(a) = hinv(a)**3
+    end do
+    !$omp end do nowait
     !$omp do schedule(dynamic, 64)
     do a = 1, n
       s = 0.0_dp
       do k = 1, nnb(a)
         b = nlist(noff(a) + k)
-        dx = pos(:, a) - pos(:, b)
-        r = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
+        call pair_geometry(pos(:, a), pos(:, b), no_box, open_box, dx, r2, r)
         v = r/h(a)
         if (v >= 2.0_dp) cycle
         call grav_lookup(v, ngtab, gtab, fa, pot, dpdh)
@@ -829,26 +923,27 @@ contains
       zeta(a) = -h(a)/(3.0_dp*rho(a))*s/(h(a)*h(a))
     end do
     !$omp end do
-    ! (implicit barrier: every zeta is known before the second pass reads its neighbours')
+    ! (implicit barrier: every zeta, hinv and hnorm is known before the second pass reads its
+    ! neighbours')
     !$omp do schedule(dynamic, 64)
     do a = 1, n
       ax = 0.0_dp
       za = zeta(a)/omega(a)
       do k = 1, nnb(a)
         b = nlist(noff(a) + k)
-        dx = pos(:, a) - pos(:, b)
-        r = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
+        call pair_geometry(pos(:, a), pos(:, b), no_box, open_box, dx, r2, r)
         if (r <= 0.0_dp) cycle
-        call kernel_lookup(r/h(a), ntab, tab, wa, dwa)
-        call kernel_lookup(r/h(b), ntab, tab, wb, dwb)
+        ! grad_a W(r_ab, h_a), grad_a W(r_ab, h_b): sph_gradient's STD operator
+        call pair_gradients(.true., dx, r, hinv(a), hnorm(a), no_c, hinv(b), hnorm(b), no_c, ntab, &
+                            tab, ga, gb)
         zb = zeta(b)/omega(b)
-        c = mass(b)*(za*dwa/h(a)**4 + zb*dwb/h(b)**4)
-        ax = ax - c*dx/r
+        ax = ax - mass(b)*(za*ga + zb*gb)
       end do
       acc_corr(:, a) = 0.5_dp*gconst*ax
     end do
     !$omp end do
     !$omp end parallel
+    deallocate (hinv, hnorm)
   end subroutine grav_correction
 
 end module sph_gravity

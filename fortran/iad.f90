@@ -8,19 +8,24 @@
 ! vector form c_ij = delta_ij / tau^a and is flagged.
 ! Schemes: 1 std (c unused), 2 iad0 (tensor), 3 iad0_vector, 4 hybrid (eq. 18:
 ! beta = tr(tau)/tr(tau^a); where beta < beta0 the vector form is used).
-! c is stored symmetric as (xx, yy, zz, xy, xz, yz). The pass also shrinks a superset
-! neighbour list (built with slack) to the exact one, in place.
+! c is stored symmetric as (xx, yy, zz, xy, xz, yz). With filter_lists /= 0 the pass also
+! shrinks a superset neighbour list (built with slack) to the exact one, in place: each pair
+! it visits goes through sph_neighbours' filter_pair (included here) with the r^2 the tau sum needs anyway,
+! so the step saves a separate filtering pass. tau does not depend on it: pairs beyond
+! 2 h_a have W_ab(h_a) = 0.
 module sph_iad
   !$ use omp_lib
-  use sph_kernels, only: dp, pi, kernel_lookup
+  use sph_kinds, only: dp, pi, SCHEME_STD, SCHEME_IAD0_VECTOR, SCHEME_HYBRID
+  use sph_kernels, only: kernel_lookup
   use sph_tree, only: min_image
   implicit none
   private
   public :: iad_matrix, sym_eigen_extremes
-  integer, parameter, public :: SCHEME_STD = 1, SCHEME_IAD0 = 2, SCHEME_VECTOR = 3, &
-                                SCHEME_HYBRID = 4
 
 contains
+
+  ! sph_neighbours' filter_pair, compiled into this module so that the IAD0 loop inlines it
+  include 'filter_pair.f90'
 
   !> Smallest and largest eigenvalue of a symmetric matrix t = (xx, yy, zz, xy, xz, yz)
   !> (closed form, Smith 1961); in 2D only xx, yy, xy are used.
@@ -56,18 +61,19 @@ contains
   end subroutine sym_eigen_extremes
 
   subroutine iad_matrix(n, ndim, pos, mass, rho, h, noff, nnb, nlist, nl, boxsize, periodic, ntab, &
-                        tab, scheme, tau_coef, beta0, cond_min, cij, fallback, nfallback)
-    integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3)
+                        tab, scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
+    integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), filter_lists
     integer(8), intent(in) :: noff(n + 1)
     integer, intent(inout) :: nnb(n), nlist(nl)
     real(dp), intent(in) :: pos(3, n), mass(n), rho(n), h(n), boxsize(3), tab(4, ntab)
     real(dp), intent(in) :: tau_coef, beta0, cond_min
     real(dp), intent(out) :: cij(6, n)
     integer, intent(out) :: fallback(n), nfallback
-    integer :: a, b, kept
+    integer :: a, b
     integer(8) :: k
-    real(dp) :: t(6), dx(3), r2, hinv, v, w, dw, vol, tau_an, lmin, lmax, det, cof(6), hm
-    logical :: use_vector
+    real(dp) :: t(6), dx(3), r2, hinv, v, w, dw, vol, tau_an, lmin, lmax, det, cof(6)
+    logical :: use_vector, keep
+    integer :: kept
     real(dp), allocatable :: volb(:)
 
     nfallback = 0
@@ -76,40 +82,40 @@ contains
     volb = mass/rho
     !$omp parallel do schedule(dynamic, 64) default(none) &
     !$omp shared(n, ndim, pos, mass, rho, h, noff, nnb, nlist, boxsize, periodic, ntab, tab, &
-    !$omp        scheme, tau_coef, beta0, cond_min, cij, fallback, volb) &
+    !$omp        scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, volb) &
     !$omp private(a, b, k, t, dx, r2, hinv, v, w, dw, vol, tau_an, lmin, lmax, det, cof, &
-    !$omp         use_vector, kept, hm) reduction(+:nfallback)
+    !$omp         use_vector, keep, kept) reduction(+:nfallback)
     do a = 1, n
       tau_an = tau_coef*h(a)**2
       fallback(a) = 0
-      use_vector = (scheme == SCHEME_VECTOR .or. scheme == SCHEME_STD)
+      use_vector = (scheme == SCHEME_IAD0_VECTOR .or. scheme == SCHEME_STD)
       hinv = 1.0_dp/h(a)
       t = 0.0_dp
       kept = 0
-      do k = noff(a) + 1, noff(a) + nnb(a)
-        b = nlist(k)
-        dx = pos(:, b) - pos(:, a)
-        call min_image(dx, boxsize, periodic)
-        r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-        ! the list may be the step's superset (slack): keep the exact symmetric neighbours,
-        ! compacting in place, so no separate filtering pass is needed
-        hm = 2.0_dp*max(h(a), h(b))
-        if (r2 >= hm*hm) cycle
-        kept = kept + 1
-        nlist(noff(a) + kept) = b
-        if (use_vector) cycle
-        v = sqrt(r2)*hinv
-        if (v >= 2.0_dp) cycle
-        call kernel_lookup(v, ntab, tab, w, dw)
-        vol = volb(b)*w
-        t(1) = t(1) + vol*dx(1)*dx(1)
-        t(2) = t(2) + vol*dx(2)*dx(2)
-        t(3) = t(3) + vol*dx(3)*dx(3)
-        t(4) = t(4) + vol*dx(1)*dx(2)
-        t(5) = t(5) + vol*dx(1)*dx(3)
-        t(6) = t(6) + vol*dx(2)*dx(3)
-      end do
-      nnb(a) = kept
+      if (filter_lists /= 0 .or. .not. use_vector) then
+        do k = noff(a) + 1, noff(a) + nnb(a)
+          b = nlist(k)
+          dx = pos(:, b) - pos(:, a)
+          call min_image(dx, boxsize, periodic)
+          r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+          if (filter_lists /= 0) then
+            call filter_pair(b, r2, h(a), h(b), noff(a), kept, nlist, keep)
+            if (.not. keep) cycle
+          end if
+          if (use_vector) cycle
+          v = sqrt(r2)*hinv
+          if (v >= 2.0_dp) cycle
+          call kernel_lookup(v, ntab, tab, w, dw)
+          vol = volb(b)*w
+          t(1) = t(1) + vol*dx(1)*dx(1)
+          t(2) = t(2) + vol*dx(2)*dx(2)
+          t(3) = t(3) + vol*dx(3)*dx(3)
+          t(4) = t(4) + vol*dx(1)*dx(2)
+          t(5) = t(5) + vol*dx(1)*dx(3)
+          t(6) = t(6) + vol*dx(2)*dx(3)
+        end do
+        if (filter_lists /= 0) nnb(a) = kept
+      end if
       if (.not. use_vector) then
         t = t*hinv**ndim
         if (ndim == 2) then

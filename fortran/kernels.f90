@@ -7,11 +7,9 @@
 ! (the paper's recommendation). Tables carry B_n, so W(r,h) = W_tab(v)/h^d and
 ! dW/dr = dW_tab(v)/h^(d+1). The Python side owns the table and passes it in.
 module sph_kernels
+  use sph_kinds, only: dp, pi, KERNEL_SINC, KERNEL_M4
   implicit none
   private
-  integer, parameter, public :: dp = kind(1.0d0)
-  integer, parameter, public :: KERNEL_SINC = 1, KERNEL_M4 = 2
-  real(dp), parameter, public :: pi = 3.141592653589793238462643383279_dp
   public :: kernel_shape, kernel_norm, kernel_build_table, kernel_lookup, kernel_tau_coef, &
             simpson_weight
 

@@ -1,5 +1,6 @@
 # The physics modules, in dependency order; api.f90 and api_gravity.f90 are the only files f2py scans.
 fortran_modules = files(
+  'kinds.f90',
   'kernels.f90',
   'tree.f90',
   'neighbours.f90',
@@ -10,5 +11,7 @@ fortran_modules = files(
   'conduction.f90',
   'gravity.f90',
 )
+# gradient.f90, min_image.f90 and filter_pair.f90 are not compiled alone: the modules that
+# run them once per pair include them, so that they inline (their headers say which)
 api_source = files('api.f90')
 gravity_api_source = files('api_gravity.f90')   # scanned by f2py too

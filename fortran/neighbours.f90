@@ -10,16 +10,23 @@
 ! for a leaf too large for that (a coarse set in a small box) the image is found per pair.
 ! The lists are written in place into per-particle segments whose capacities the caller sets
 ! from the previous step's counts (padded CSR), so threads can take leaves in any order.
+! Filtering: lists built with slack > 1 (a superset valid while h grows by less than the
+! slack) are shrunk in place to the exact symmetric neighbours r < 2 max(h_a, h_b) of the
+! current h by list_filter, one particle's segment at a time, pair by pair with filter_pair.
+! filter_all runs it over all particles as a pass of its own; when the caller asks for it,
+! sph_iad's IAD0 loop calls filter_pair on each pair it visits (with the r^2 it needs anyway),
+! which saves that pass.
 module sph_neighbours
-  use sph_kernels, only: dp
-  use sph_tree, only: min_image
+  use sph_kinds, only: dp
   implicit none
   private
-  public :: build_lists
+  public :: build_lists, filter_pair, list_filter, filter_all
 
   integer, parameter :: stack_size = 256, chunk = 32
 
 contains
+
+  include 'min_image.f90'
 
   !> Squared gap between boxes [lo1,hi1] and [lo2,hi2], nearest periodic images (the centres'
   !> minimum image gives the gap on a circle as long as each box is shorter than L).
@@ -190,5 +197,44 @@ contains
     !$omp end parallel
     deallocate (leaves, r2s, px, py, pz)
   end subroutine build_lists
+
+  ! filter_pair (public): one pair's step of the filter, included in sph_iad too (inlining)
+  include 'filter_pair.f90'
+
+  !> Compact a's candidate segment nlist(off+1 : off+cnt) in place to the exact symmetric
+  !> neighbours r < 2 max(h_a, h_b) for the current h; cnt becomes their number.
+  pure subroutine list_filter(a, n, pos, h, boxsize, periodic, off, cnt, nlist)
+    integer, intent(in) :: a, n, periodic(3)
+    integer(8), intent(in) :: off
+    real(dp), intent(in) :: pos(3, n), h(n), boxsize(3)
+    integer, intent(inout) :: cnt, nlist(*)
+    integer :: k, b, kept
+    real(dp) :: dx(3), r2
+    logical :: keep
+    kept = 0
+    do k = 1, cnt
+      b = nlist(off + k)
+      dx = pos(:, a) - pos(:, b)
+      call min_image(dx, boxsize, periodic)
+      r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+      call filter_pair(b, r2, h(a), h(b), off, kept, nlist, keep)
+    end do
+    cnt = kept
+  end subroutine list_filter
+
+  !> list_filter over every particle: a pass of its own (when no IAD0 pass follows to do it).
+  subroutine filter_all(n, pos, h, boxsize, periodic, noff, nnb, nl, nlist)
+    integer, intent(in) :: n, nl, periodic(3)
+    real(dp), intent(in) :: pos(3, n), h(n), boxsize(3)
+    integer(8), intent(in) :: noff(n + 1)
+    integer, intent(inout) :: nnb(n), nlist(nl)
+    integer :: a
+    !$omp parallel do schedule(dynamic, 256) default(none) private(a) &
+    !$omp shared(n, pos, h, boxsize, periodic, noff, nnb, nlist)
+    do a = 1, n
+      call list_filter(a, n, pos, h, boxsize, periodic, noff(a), nnb(a), nlist)
+    end do
+    !$omp end parallel do
+  end subroutine filter_all
 
 end module sph_neighbours

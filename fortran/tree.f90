@@ -11,33 +11,17 @@
 ! sph_neighbours needs; tree_gather serves single particles.
 ! Periodic axes use the minimum image; the caller guarantees 2 h < L/2 on them.
 module sph_tree
-  use sph_kernels, only: dp
+  use sph_kinds, only: dp
   implicit none
   private
-  public :: tree_build, tree_update_hmax, tree_gather, min_image, list_filter
+  public :: tree_build, tree_capacity, tree_update_hmax, tree_gather, min_image
 
   integer, parameter :: stack_size = 256
 
 contains
 
-  !> Minimum-image separation vector on the periodic axes.
-  pure subroutine min_image(dx, boxsize, periodic)
-    real(dp), intent(inout) :: dx(3)
-    real(dp), intent(in) :: boxsize(3)
-    integer, intent(in) :: periodic(3)
-    integer :: k
-    ! positions are kept inside the box, so |dx| < L and one shift suffices (no division:
-    ! this runs once per candidate pair)
-    do k = 1, 3
-      if (periodic(k) /= 0) then
-        if (dx(k) > 0.5_dp*boxsize(k)) then
-          dx(k) = dx(k) - boxsize(k)
-        else if (dx(k) < -0.5_dp*boxsize(k)) then
-          dx(k) = dx(k) + boxsize(k)
-        end if
-      end if
-    end do
-  end subroutine min_image
+  ! min_image (public), compiled here and, for inlining, into sph_neighbours as well
+  include 'min_image.f90'
 
   !> Squared distance from point x to the box [lo, hi] (minimum image on periodic axes).
   pure function box_dist2(x, lo, hi, boxsize, periodic) result(d2)
@@ -55,6 +39,43 @@ contains
       if (d > 0.0_dp) d2 = d2 + d*d
     end do
   end function box_dist2
+
+  !> The number of nodes tree_build makes for n distinct points: a node of m > leafsize
+  !> particles splits into ceil(m/2) and floor(m/2), so the sizes on each level take at most
+  !> two values, s and s + 1, and the count follows level by level (O(log n)). Coincident
+  !> particles, which cannot be split, only make fewer nodes: this is the capacity maxnode.
+  pure function tree_capacity(n, leafsize) result(maxnode)
+    integer, intent(in) :: n, leafsize
+    integer :: maxnode
+    integer(8) :: clo, chi, nlo, nhi, total
+    integer :: s, k, m, c
+    s = max(n, 0)
+    clo = 1
+    chi = 0
+    total = 0
+    do while (clo + chi > 0)
+      total = total + clo + chi
+      nlo = 0
+      nhi = 0
+      ! children of the sizes s (clo nodes) and s + 1 (chi nodes) that split
+      do k = 0, 1
+        m = s + k
+        if (m <= max(leafsize, 1)) cycle
+        do c = 0, 1
+          ! child sizes (m+1)/2 and m/2, each either s/2 or s/2 + 1
+          if ((m + 1 - c)/2 == s/2) then
+            nlo = nlo + merge(clo, chi, k == 0)
+          else
+            nhi = nhi + merge(clo, chi, k == 0)
+          end if
+        end do
+      end do
+      s = s/2
+      clo = nlo
+      chi = nhi
+    end do
+    maxnode = int(min(total, int(huge(1), 8)))
+  end function tree_capacity
 
   !> Build the tree over pos(:, 1:n). On return order(1:n) is the tree order (1-based), and
   !> nodes 1..nnode describe ranges of that order. ierr = 1 if maxnode is too small.
@@ -205,29 +226,5 @@ contains
       end if
     end do
   end subroutine tree_gather
-
-  !> Compact a's candidate segment nlist(off+1 : off+cnt) in place to the exact symmetric
-  !> neighbours r < 2 max(h_a, h_b) for the current h; cnt becomes their number.
-  subroutine list_filter(a, n, pos, h, boxsize, periodic, off, cnt, nlist)
-    integer, intent(in) :: a, n, periodic(3)
-    integer(8), intent(in) :: off
-    real(dp), intent(in) :: pos(3, n), h(n), boxsize(3)
-    integer, intent(inout) :: cnt, nlist(*)
-    integer :: k, b, kept
-    real(dp) :: dx(3), r2, hm
-    kept = 0
-    do k = 1, cnt
-      b = nlist(off + k)
-      dx = pos(:, a) - pos(:, b)
-      call min_image(dx, boxsize, periodic)
-      r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-      hm = 2.0_dp*max(h(a), h(b))
-      if (r2 < hm*hm) then
-        kept = kept + 1
-        nlist(off + kept) = b
-      end if
-    end do
-    cnt = kept
-  end subroutine list_filter
 
 end module sph_tree

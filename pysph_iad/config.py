@@ -142,6 +142,10 @@ class GravityConfig:
                              "monopoles only).")
     correction: bool = param(True, doc="Whether to add the Price & Monaghan (2007) term that "
                              "makes the h-adaptive softening conservative.")
+    tree: str = param("octree", choices=("octree", "shared"),
+                      doc="Which tree the gravity walk uses: 'octree' (built for gravity each "
+                      "step) or 'shared' (the step's neighbour k-d tree, no second build; as "
+                      "accurate at equal theta, but 1.7x slower to walk today: see the README).")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -104,6 +104,23 @@ class Gravity:
             raise RuntimeFailure("gravity octree: out of memory")
         return self._result(mass, acc, phi, nnode=int(nnode), n_multipole=int(nmult), n_direct=int(ndir))
 
+    def kdtree(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray, search) -> GravityResult:
+        """The same forces walked on an existing k-d tree (a :class:`NeighbourSearch` after
+        its ``sort``): pos, mass, h must be in that tree's particle order, at the positions it
+        was built for; no octree is built. acc, phi come back in that order."""
+        pos, mass, hh = self._inputs(pos, mass, h)
+        acc, phi = np.zeros_like(pos), np.zeros(pos.shape[0])
+        if pos.shape[0] == 0:
+            return self._result(mass, acc, phi)
+        nmult, ndir, ierr = _core.gravity_kdtree_forces(
+            pos.T, mass, hh, self.G, self.theta, int(self.quadrupole), self.groupsize, self.table,
+            int(search.nnode), search.node_lo, search.node_hi, search.node_start, search.node_end,
+            search.node_child, acc.T, phi)
+        if ierr:
+            raise RuntimeFailure("gravity on the k-d tree: out of memory")
+        return self._result(mass, acc, phi, nnode=int(search.nnode), n_multipole=int(nmult),
+                            n_direct=int(ndir))
+
     def direct(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray | float) -> GravityResult:
         """Direct O(N^2) summation with the same softening (reference for tests)."""
         pos, mass, hh = self._inputs(pos, mass, h)

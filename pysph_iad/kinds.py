@@ -1,7 +1,7 @@
 """The named kinds the namelist offers and the Fortran side numbers: gradient schemes, equations
 of state, kernels. Declared once, in ``fortran/kinds.f90``; the name -> id tables here are read
-from the compiled module (``_core.named_constants``) where it has them, and a test proves they
-agree with the namelist's choices."""
+from the compiled module (``_core.named_constants``), and a test proves they agree with the
+namelist's choices."""
 from __future__ import annotations
 
 from types import MappingProxyType
@@ -19,6 +19,4 @@ def _tables() -> tuple[Mapping[str, int], Mapping[str, int], Mapping[str, int]]:
 
 
 #: scheme name -> the id the Fortran pair loops test; EOS kind -> id; kernel name -> id
-SCHEME_IDS, EOS_IDS, KERNEL_IDS = _tables() if hasattr(_core, "named_constants") else (
-    MappingProxyType({"std": 1, "iad0": 2, "iad0_vector": 3, "hybrid": 4}),
-    MappingProxyType({"ideal": 1, "polytrope": 2}), MappingProxyType({"sinc": 1, "m4": 2}))
+SCHEME_IDS, EOS_IDS, KERNEL_IDS = _tables()

@@ -174,7 +174,6 @@ class NeighbourSearch:
 
 
 def tree_capacity(n: int, leafsize: int = LEAFSIZE) -> int:
-    """Nodes the tree of n particles may need (computed by the Fortran where it can)."""
-    if hasattr(_core, "tree_capacity"):
-        return int(_core.tree_capacity(n, leafsize))
-    return 4 * (n // max(leafsize // 2, 1) + 1) + 16
+    """Nodes the tree of n particles needs (the exact count for distinct positions, computed
+    by the Fortran from the median-split rule; coincident particles only make fewer)."""
+    return int(_core.tree_capacity(n, leafsize))

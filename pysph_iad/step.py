@@ -139,9 +139,10 @@ class Step:
         return Geometry(self.kernel, self.domain, self.search, self.cij, self.gradient.id)
 
     # --- the phases, each usable alone (tests and benchmarks call them) -----------------
-    def iad(self, state: ParticleState) -> int:
-        """The IAD coefficients (and, for every scheme but std, the exact lists: the pass
-        filters the superset ones as it goes); returns the number of fall-backs."""
+    def iad(self, state: ParticleState, filter_lists: bool = True) -> int:
+        """The IAD coefficients; with ``filter_lists`` the same pass shrinks the superset lists
+        to the exact ones (the neighbour module's filter, pair by pair), saving a pass. Returns
+        the number of fall-backs. The std scheme needs no coefficients."""
         if self.cij.shape[1] != state.n:
             self.cij = np.zeros((state.n, 6)).T
         if self.gradient.scheme == "std":
@@ -151,9 +152,10 @@ class Step:
         return int(_core.iad_coefficients(
             d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
             d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
-            self.gradient.beta0, self.gradient.iad_cond_min, self.cij, state.iad_fallback))
+            self.gradient.beta0, self.gradient.iad_cond_min, int(filter_lists), self.cij,
+            state.iad_fallback))
 
-    def _geometry(self, state: ParticleState, t: dict[str, float]) -> None:
+    def _geometry(self, state: ParticleState, t: dict[str, float]) -> bool:
         """Tree (the state put in its order), superset lists, density and h, exact lists."""
         s = self.search
         t0 = time.perf_counter()
@@ -169,16 +171,20 @@ class Step:
             raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
                                  f"(h limited to {self.domain.hmax():.3g} by the periodic box?)")
         t0 = time.perf_counter()
+        exact = False
         if s.hratio_max > SLACK:
             s.lists(state)      # some h grew past the slack: walk again, exactly
+            exact = True
         elif self.gradient.scheme == "std":
             s.filter(state)
+            exact = True
         # else: the IAD pass shrinks the superset lists to the exact ones as it goes
         t["lists"] += time.perf_counter() - t0
+        return exact
 
-    def _iad_pass(self, state: ParticleState, t: dict[str, float]) -> int:
+    def _iad_pass(self, state: ParticleState, t: dict[str, float], exact: bool) -> int:
         t0 = time.perf_counter()
-        nfall = self.iad(state)
+        nfall = self.iad(state, filter_lists=not exact)
         t["iad"] = time.perf_counter() - t0
         return nfall
 
@@ -189,9 +195,9 @@ class Step:
         g = self._kept
         if (g is None or g.pos.shape != state.pos.shape or not np.array_equal(g.pos, state.pos)
                 or not np.array_equal(g.mass, state.mass)):
-            self._geometry(state, t)
+            exact = self._geometry(state, t)
             self._eos(state, t)
-            nfall = self._iad_pass(state, t)
+            nfall = self._iad_pass(state, t, exact)
             self._kept = _KeptGeometry(state.pos.copy(), state.mass.copy(),
                                        {k: getattr(state, k).copy() for k in _GEOMETRY_FIELDS}, nfall)
             return nfall
@@ -217,9 +223,9 @@ class Step:
             state.u_pred[:] = state.u
         t: dict[str, float] = {}
         if self.moves_particles:
-            self._geometry(state, t)
+            exact = self._geometry(state, t)
             self._eos(state, t)
-            nfall = self._iad_pass(state, t)
+            nfall = self._iad_pass(state, t, exact)
         else:
             nfall = self._kept_geometry(state, t)
         if not predicted and self.eos.barotropic:
