@@ -1,7 +1,6 @@
 """The run loop: set-up or restart, steps, snapshots, diagnostics, progress, final report."""
 from __future__ import annotations
 
-import importlib
 import math
 import sys
 import time
@@ -16,31 +15,35 @@ from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
 from pysph_iad.errors import PysphError, RuntimeFailure
 from pysph_iad.integrator import kdk_step, unphysical
 from pysph_iad.io.snapshot import read_snapshot, snapshot_name, write_snapshot
+from pysph_iad.scenes.base import Scene, get_scene
 from pysph_iad.state import ParticleState
 from pysph_iad.step import Step, set_threads
 
 
-def scene_module(name: str):
-    """pysph_iad.scenes.<name>: setup(cfg, outdir) -> ParticleState, optional report(cfg, state,
-    outdir) and monitor (see SceneMonitor)."""
-    return importlib.import_module(f"pysph_iad.scenes.{name}")
+def scene_for(name: str) -> Scene:
+    """The registered scene ``name`` (:mod:`pysph_iad.scenes.base`: setup, fields, monitor,
+    report, figures)."""
+    return get_scene(name)
+
+
+#: (the name of :func:`scene_for` before scenes were objects; it returns the Scene)
+scene_module = scene_for
 
 
 class SceneMonitor:
-    """The scene's own per-step series (``scene_diagnostics.csv``), for scenes whose module
-    defines ``monitor_columns`` (a tuple of names) and ``monitor(cfg, state) -> dict``; a
-    no-op for the others."""
+    """The scene's own per-step series (``scene_diagnostics.csv``), for scenes that declare
+    ``monitor_columns`` (their ``monitor(cfg, state)`` gives the row); a no-op for the others."""
 
     def __init__(self, cfg: Config, series: SeriesFile | None, fn) -> None:
         self.cfg, self.series, self.fn = cfg, series, fn
 
     @classmethod
     def open(cls, cfg: Config, outdir: Path, restart_step: int | None = None) -> "SceneMonitor":
-        mod = scene_module(cfg.run.scene)
-        if not hasattr(mod, "monitor"):
+        scene = scene_for(cfg.run.scene)
+        if not scene.monitor_columns:
             return cls(cfg, None, None)
-        cols = ("step", "time") + tuple(mod.monitor_columns)
-        return cls(cfg, SeriesFile(outdir / "scene_diagnostics.csv", cols, restart_step), mod.monitor)
+        cols = ("step", "time") + tuple(scene.monitor_columns)
+        return cls(cfg, SeriesFile(outdir / "scene_diagnostics.csv", cols, restart_step), scene.monitor)
 
     def append(self, state: ParticleState) -> None:
         if self.series is not None:
@@ -65,6 +68,7 @@ class Run:
         self.outdir = Path(output_dir) if output_dir is not None else cfg.output_dir
         self.quiet = quiet
         self.step = Step.from_config(cfg)
+        self.scene = scene_for(cfg.run.scene)
         self.snapshots: list[Path] = []
         self.written_step: int | None = None  # step of the newest regular snapshot
         self.criterion = "courant"            # what limits state.dt (stored in snapshots)
@@ -91,7 +95,7 @@ class Run:
         # the start state first: a missing or broken restart file must not leave an empty
         # output folder behind
         if restart is not None:
-            state, meta = read_snapshot(restart, self.step.fields)
+            state, meta = read_snapshot(restart, (*self.step.fields, *self.scene.fields))
             snap_index = int(meta.meta.get("SnapshotIndex", 0)) + 1
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
             self.outdir.mkdir(parents=True, exist_ok=True)
@@ -99,7 +103,8 @@ class Run:
             monitor = SceneMonitor.open(cfg, self.outdir, restart_step=state.step)
             self.log(f"restarting from {restart} at step {state.step}, t = {state.time:.6g}")
         else:
-            state = scene_module(cfg.run.scene).setup(cfg, self.outdir)
+            state = self.scene.setup(cfg, self.outdir)
+            state.ensure_fields(self.scene.fields)
             snap_index = 0
             self.outdir.mkdir(parents=True, exist_ok=True)
             diag = DiagnosticsFile(self.outdir / "diagnostics.csv")
@@ -170,12 +175,12 @@ class Run:
         self.log(f"done: {steps} steps, t = {state.time:.6g}, {duration(wall).strip()} wall, "
                  f"output in {self.outdir}")
         result = None
-        mod = scene_module(cfg.run.scene)
-        if hasattr(mod, "report") and state.time >= t_end * (1 - 1e-9):
-            result = mod.report(cfg, state, self.outdir)
+        if state.time >= t_end * (1 - 1e-9):
+            result = self.scene.report(cfg, state, self.outdir)
         if cfg.output.plots:
             from pysph_iad.plots import plot_run
-            for png in plot_run(self.outdir, cfg, state):
+            for png in [*plot_run(self.outdir, cfg, state),
+                        *self.scene.figures(cfg, state, self.outdir)]:
                 self.log(f"plot: {png}")
         return RunResult(state, self.outdir, self.snapshots, result, steps, wall)
 

@@ -12,10 +12,11 @@ import os
 
 import f90nml
 
-import pysph_iad.scenes  # noqa: F401  (registers the built-in scenes' parameter groups)
+import pysph_iad.scenes  # noqa: F401  (registers the built-in scenes and their groups)
 from pysph_iad.config import CORE_GROUPS, Config, DomainConfig, RunConfig
 from pysph_iad.errors import ConfigError
 from pysph_iad.groups import scene_registry
+from pysph_iad.scenes.base import find_scene
 from pysph_iad.namelist import (Overrides, _build, _did_you_mean, _peek, _Problems, _show,
                                 _split_groups, group_markdown, group_text, parse_text, read_text)
 
@@ -62,6 +63,12 @@ def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
     if problems:
         raise problems.error(path)
     cfg = Config(**built, scene=scene, path=path, text=text)
+    # the scene's own checks of the other groups (3D only, gravity on, ...): still before any work
+    the_scene = find_scene(scene_name)
+    for group, key, message in (the_scene.cross_check(cfg) if the_scene is not None else []):
+        problems.add(group, key, message)
+    if problems:
+        raise problems.error(path)
     if overrides:
         # the text kept (snapshots store it) must be what runs: the overridden values
         # included, so regenerate it rather than keep the file's

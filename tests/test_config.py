@@ -16,7 +16,7 @@ from pysph_iad.namelist import param
 from pysph_iad.errors import ConfigError
 from pysph_iad.scenes import (register_scene_params, registered_scenes, scene_params_class,
                               scene_registry, unregister_scene_params)
-from pysph_iad.scenes.sedov_params import SedovParams
+from pysph_iad.scenes.sedov.params import SedovParams
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -333,10 +333,13 @@ def test_config_module_does_not_import_scene_setups() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1]).stdout
     loaded = set(ast.literal_eval(out))
+    # the scene objects (pysph_iad.scenes.<name>) and their params, not their implementations
     assert loaded == {"pysph_iad", "pysph_iad.errors", "pysph_iad.namelist", "pysph_iad.groups",
                       "pysph_iad.config", "pysph_iad.loader", "pysph_iad.scenes",
-                      "pysph_iad.scenes.sedov_params", "pysph_iad.scenes.thermal_wave_params",
-                      "pysph_iad.scenes.polytrope_params"}
+                      "pysph_iad.scenes.base", "pysph_iad.scenes.sedov",
+                      "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
+                      "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",
+                      "pysph_iad.scenes.polytrope.params"}
 
 
 def _imports(path: Path) -> set[str]:
@@ -361,9 +364,18 @@ def test_namelist_engine_is_a_leaf_and_config_and_scenes_do_not_import_each_othe
     for path in (pkg / "scenes").rglob("*.py"):
         bad = {m for m in ours(path) if m.startswith("pysph_iad.loader")}
         assert not bad, f"{path.name} imports {bad}"
-    for path in (pkg / "scenes").rglob("*_params.py"):  # parameter groups: the engine only
-        assert ours(path) <= {"pysph_iad.namelist", "pysph_iad.namelist.param", "pysph_iad.groups",
-                              "pysph_iad.groups.register_scene_params"}, path.name
+    params = sorted((pkg / "scenes").rglob("params.py"))
+    assert len(params) >= 3
+    for path in params:  # parameter groups: the engine only
+        assert ours(path) <= {"pysph_iad.namelist", "pysph_iad.namelist.param"}, path
+    # a scene package (what validation imports) names only the protocol and its params at
+    # module level; its implementation is imported inside the methods
+    for path in sorted((pkg / "scenes").glob("*/__init__.py")):
+        top = ast.parse(path.read_text()).body
+        mods = {n.module for n in top if isinstance(n, ast.ImportFrom)}
+        mods |= {a.name for n in top if isinstance(n, ast.Import) for a in n.names}
+        assert {m for m in mods if m.startswith("pysph_iad")} <= {
+            "pysph_iad.scenes.base", f"pysph_iad.scenes.{path.parent.name}.params"}, path
 
 
 def test_overrides_are_in_the_kept_text(tmp_path: Path) -> None:

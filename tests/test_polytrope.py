@@ -4,6 +4,7 @@ input, a short free evolution (energy, momentum, boundness), a bit-exact restart
 self-gravitating run, the barotropic EOS, and the Table 2 command end to end."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -141,12 +142,21 @@ def test_free_relaxation_settles_the_star_into_its_sph_equilibrium() -> None:
 
 
 def test_star_needs_gravity_an_open_box_and_its_own_K() -> None:
+    # the scene's cross_check: raised by the loader, before any set-up
     text = N15.read_text()
-    with pytest.raises(ConfigError, match=r"&gravity enabled: a star is held together"):
-        pt.setup(config_from_text(text.replace("enabled = .true.", "enabled = .false."), "s.nml"))
+    with pytest.raises(ConfigError, match=r"^s.nml: &gravity enabled: a star is held together"):
+        config_from_text(text.replace("enabled = .true.", "enabled = .false."), "s.nml")
     bad_k = text.replace("kind = 'ideal'", "kind = 'polytrope', k_polytrope = 1e12")
-    with pytest.raises(ConfigError, match=r"&eos k_polytrope: 1e\+12 is not the star's polytropic constant"):
-        pt.setup(config_from_text(bad_k, "s.nml"))
+    with pytest.raises(ConfigError, match=r"^s.nml: &eos k_polytrope: 1e\+12 is not the star's polytropic constant"):
+        config_from_text(bad_k, "s.nml")
+    both = text.replace("enabled = .true.", "enabled = .false.").replace("ndim = 3", "ndim = 2")
+    with pytest.raises(ConfigError) as err:
+        config_from_text(both, "s.nml")
+    assert [(p.group, p.key) for p in err.value.problems] == [("domain", "ndim"), ("gravity", "enabled")]
+    # a config that did not come through the loader is checked by the set-up
+    ok = config_from_text(text, "s.nml")
+    with pytest.raises(ConfigError, match=r"&gravity enabled: a star is held together"):
+        pt.setup(dataclasses.replace(ok, gravity=dataclasses.replace(ok.gravity, enabled=False)))
     with pytest.raises(ConfigError, match=r"&eos k_polytrope: must be > 0 when kind = 'polytrope'"):
         config_from_text(text.replace("kind = 'ideal'", "kind = 'polytrope'"), "s.nml")
 

@@ -1,13 +1,12 @@
-"""Parameters of the Sedov-Taylor blast wave (group ``&sedov``); the set-up lives elsewhere.
+"""Parameters of the Sedov-Taylor blast wave (group ``&sedov``); the scene is pysph_iad.scenes.sedov.
 
-Kept free of numpy and the Fortran extension so the scene registry can import it cheaply.
+Kept free of numpy and the Fortran extension so that validating a namelist imports it cheaply.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from pysph_iad.namelist import param
-from pysph_iad.groups import register_scene_params
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,5 +30,3 @@ class SedovParams:
     # >= 0: numpy's generators refuse negative seeds, so catch it here rather than mid set-up.
     seed: int = param(1, doc="Seed of the random perturbation.", min=0)
 
-
-register_scene_params("sedov", SedovParams)

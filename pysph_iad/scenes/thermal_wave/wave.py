@@ -35,6 +35,7 @@ from scipy.spatial import ConvexHull, Voronoi
 from pysph_iad.config import Config
 from pysph_iad.neighbours import SLACK, Domain, NeighbourSearch
 from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.scenes.base import ExactSolution
 from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
 
@@ -106,10 +107,9 @@ def uniform_density_masses(cfg: Config, pos: np.ndarray, mass: np.ndarray,
 
 
 def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
+    from pysph_iad.scenes.thermal_wave import SCENE
+    SCENE.check(cfg)  # (3D: done by the loader for a config read from a namelist)
     p = cfg.scene
-    ndim = cfg.domain.ndim
-    if ndim != 3:
-        raise ValueError("the thermal_wave scene is 3D (eq. 26 with d = 3): set &domain ndim = 3")
     lo = np.array(cfg.domain.box_lo, dtype=float)
     hi = np.array(cfg.domain.box_hi, dtype=float)
     pos = cubic(3, p.nside, lo, hi)
@@ -128,6 +128,16 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     u = u_exact(radius(cfg, pos), p.t0, p.amplitude, diffusivity(cfg), p.u0)
     return ParticleState(pos=pos, vel=np.zeros((n, 3)), mass=mass, u=u, h=h,
                          ids=np.arange(1, n + 1), time=p.t0)
+
+
+def exact(cfg: Config, t: float) -> ExactSolution:
+    """Eq. 26's u(r, t) about the box centre."""
+    if not t > 0.0:
+        raise ValueError(f"t = {t:g}: eq. 26 needs t > 0")
+    p = cfg.scene
+    alpha = diffusivity(cfg)
+    return ExactSolution("eq. 26", lambda r: {"specific internal energy":
+                                               u_exact(r, t, p.amplitude, alpha, p.u0)})
 
 
 def measure(cfg: Config, state: ParticleState) -> dict[str, float]:

@@ -1,4 +1,5 @@
-"""Sedov-Taylor point blast in a uniform periodic box (2D or 3D).
+"""Sedov-Taylor point blast in a uniform periodic box (2D or 3D): set-up, exact solution,
+measurement (the scene object is :data:`pysph_iad.scenes.sedov.SCENE`).
 
 The common set-up of other codes (Phantom, SWIFT, SPH-EXA), so that figures compare: a lattice
 of equal-mass particles at rho0 with a negligible ambient pressure, the energy E deposited in
@@ -16,6 +17,7 @@ from pysph_iad.config import Config
 from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.setup.lattice import close_packed, cubic
 from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.scenes.base import ExactSolution
 from pysph_iad.state import ParticleState
 
 
@@ -50,6 +52,24 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     # u_i = E w_i / sum_j m_j w_j, so that sum_i m_i u_i = E exactly in the blast
     u = u + p.e_blast * weight / np.sum(mass * weight)
     return ParticleState(pos=pos, vel=np.zeros((n, 3)), mass=mass, u=u, h=h, ids=np.arange(1, n + 1))
+
+
+def exact(cfg: Config, t: float) -> ExactSolution:
+    """The similarity solution at t (gamma from &eos, rho0 and e_blast from &sedov): rho, v, P
+    and u = P / ((gamma - 1) rho) against radius, and the shock radius."""
+    if not t > 0.0:
+        raise ValueError(f"the snapshot is at t = {t:g} (the similarity solution needs t > 0)")
+    gamma = cfg.eos.gamma
+    sol = SedovSolution(gamma, cfg.domain.ndim, rho0=cfg.scene.rho0, energy=cfg.scene.e_blast)
+    rs = sol.shock_radius(t)
+
+    def profiles(r: np.ndarray) -> dict[str, np.ndarray]:
+        rho, v, p = sol.profile(r, t)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.where(rho > 0, p / ((gamma - 1.0) * rho), np.nan)
+        return {"density": rho, "radial velocity": v, "pressure": p, "specific internal energy": u}
+
+    return ExactSolution("exact Sedov", profiles, radius=float(rs), marks=(("exact shock R", float(rs)),))
 
 
 def measure(cfg: Config, state: ParticleState) -> dict[str, float]:

@@ -1,13 +1,12 @@
-"""Parameters of the equilibrium polytrope (group ``&polytrope``); the set-up lives elsewhere.
+"""Parameters of the equilibrium polytrope (group ``&polytrope``); the scene is pysph_iad.scenes.polytrope.
 
-Kept free of numpy and the Fortran extension so the scene registry can import it cheaply.
+Kept free of numpy and the Fortran extension so that validating a namelist imports it cheaply.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from pysph_iad.namelist import param
-from pysph_iad.groups import register_scene_params
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,5 +52,3 @@ class PolytropeParams:
                                     "radius measures the surface radius.", min=0,
                                     min_exclusive=True, max=0.5)
 
-
-register_scene_params("polytrope", PolytropeParams)

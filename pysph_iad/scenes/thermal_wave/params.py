@@ -1,6 +1,6 @@
-"""Parameters of the thermal wave (group ``&thermal_wave``); the set-up lives elsewhere.
+"""Parameters of the thermal wave (group ``&thermal_wave``); the scene is pysph_iad.scenes.thermal_wave.
 
-Kept free of numpy and the Fortran extension so the scene registry can import it cheaply. The
+Kept free of numpy and the Fortran extension so that validating a namelist imports it cheaply. The
 conductivity and heat capacity are those of ``&conduction`` (kappa, c_v): the diffusivity of
 eq. 26 is alpha = kappa / (c_v rho0).
 """
@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from pysph_iad.namelist import param
-from pysph_iad.groups import register_scene_params
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,5 +38,3 @@ class ThermalWaveParams:
                       "there, so t_end and dt_snap are times of eq. 26).", units="s", min=0,
                       min_exclusive=True)
 
-
-register_scene_params("thermal_wave", ThermalWaveParams)

@@ -33,6 +33,7 @@ import numpy as np
 from pysph_iad.config import Config
 from pysph_iad.io.diagnostics import conserved, read_diagnostics, read_series
 from pysph_iad.errors import ConfigError
+from pysph_iad.scenes.base import ExactSolution
 from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
 from pysph_iad.setup.relaxation import relax
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
@@ -40,33 +41,11 @@ from pysph_iad.state import ParticleState
 from pysph_iad.setup.stellar_setup import random_sampling, stretched_grid, to_state
 
 RELAXED_NAME = "relaxed_star.hdf5"
-# (the energies of every step are in diagnostics.csv already)
-monitor_columns = ("rho_c", "rho_c_model", "r_s", "r_s_model")
 
 
 def model(cfg: Config) -> Polytrope:
     p = cfg.scene
     return Polytrope(p.index, p.mass * MSUN_CGS, p.radius, G=cfg.gravity.gconst)
-
-
-def _check(cfg: Config) -> None:
-    """The other groups a star needs (checked before any work)."""
-    path = str(cfg.path or "<namelist>")
-    if cfg.domain.ndim != 3:
-        raise ConfigError(path, "domain", "ndim", "the polytrope scene is 3D: set ndim = 3")
-    if any(cfg.domain.periodic):
-        raise ConfigError(path, "domain", "periodic", "a star needs an open box: set "
-                          "periodic = .false., .false., .false.")
-    if not cfg.gravity.enabled:
-        raise ConfigError(path, "gravity", "enabled", "a star is held together by self-gravity: "
-                          "set enabled = .true.")
-    if cfg.eos.kind == "polytrope":
-        k_model = model(cfg).K
-        if abs(cfg.eos.k_polytrope / k_model - 1.0) > 1e-3:
-            raise ConfigError(path, "eos", "k_polytrope",
-                              f"{cfg.eos.k_polytrope:.6g} is not the star's polytropic constant "
-                              f"{k_model:.6g} (with kind = 'polytrope' it must be, for the star "
-                              "to be in equilibrium)")
 
 
 def centre_of_mass(state: ParticleState) -> np.ndarray:
@@ -185,7 +164,8 @@ def load_relaxed(cfg: Config) -> ParticleState:
 def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     """The star at rest; a new one is also written to ``outdir``/relaxed_star.hdf5 (default:
     the namelist's output folder)."""
-    _check(cfg)
+    from pysph_iad.scenes.polytrope import SCENE
+    SCENE.check(cfg)  # (done by the loader already for a config read from a namelist)
     if cfg.scene.relaxed_star:
         return load_relaxed(cfg)
     star = model(cfg)
@@ -199,6 +179,22 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     write_snapshot(out / RELAXED_NAME, state, ndim=3, box_lo=d.box_lo, box_hi=d.box_hi,
                    periodic=d.periodic, namelist_text=cfg.text or "", meta=star_meta(cfg) | info)
     return state
+
+
+def exact(cfg: Config, t: float = 0.0) -> ExactSolution:
+    """The Lane-Emden model the star should stay: rho(r), P(r) of the model with the run's u
+    = P/((gamma - 1) rho), at rest; the model radius marked."""
+    star = model(cfg)
+    gam = cfg.eos.gamma
+
+    def profiles(r: np.ndarray) -> dict[str, np.ndarray]:
+        rho = star.density(r)
+        u = star.specific_internal_energy(r, gam)
+        return {"density": rho, "radial velocity": np.zeros_like(rho),
+                "pressure": (gam - 1.0) * rho * u, "specific internal energy": u}
+
+    return ExactSolution(f"Lane-Emden model n = {cfg.scene.index:g}", profiles,
+                         radius=float(star.radius), marks=(("model R", float(star.radius)),))
 
 
 # ------------------------------------------------------------------ measurement

@@ -1,0 +1,204 @@
+"""The scene protocol and the scene registry.
+
+A scene is one object, an instance of a :class:`Scene` subclass registered under its name
+(``&run scene = '<name>'``); its namelist group is ``&<name>``, the frozen dataclass
+``params``. What it may define, and who calls it:
+
+============================================  ==================================================
+``name``, ``params``                          the registry; the loader builds ``&<name>`` from
+                                              ``params`` (:func:`pysph_iad.loader.load_config`)
+``cross_check(cfg) -> [(group, key, msg)]``   the loader, once the namelist is valid, before
+                                              any work: each problem becomes a line of the one
+                                              ConfigError naming file, group and key
+``fields``                                    the driver: ``state.ensure_fields(fields)`` after
+                                              set-up; restarts require them in the snapshot
+``setup(cfg, outdir) -> ParticleState``       the driver, for a new run (not on ``--restart``)
+``monitor_columns``, ``monitor(cfg, state)``  the driver, every step: a row of
+                                              ``scene_diagnostics.csv`` (only with columns)
+``measure(cfg, state) -> dict``               ``compare`` (its table's ``metrics``), studies
+``report(cfg, state, outdir) -> dict``        the driver, at t_end: write the scene's results
+                                              (``RunResult.report``)
+``exact(cfg, t) -> ExactSolution | None``     ``plot`` and ``compare``: the curves to overlay
+``figures(cfg, state, outdir) -> [Path]``     the driver, at the end, with ``&output plots``
+``metrics``, ``profile``                      ``compare``: table columns, the quantity drawn
+============================================  ==================================================
+
+Validation stays cheap: importing a scene's package must import neither numpy-heavy set-up
+code nor the compiled extension (a scene's methods import their implementation when called),
+and ``cross_check`` is called on every load of a namelist of that scene.
+
+Adding a scene (the whole of it)::
+
+    # pysph_iad/scenes/blob/params.py
+    @dataclass(frozen=True, kw_only=True)
+    class BlobParams:
+        \"\"\"A uniform blob.\"\"\"
+        nside: int = param(16, doc="Particles per side.", min=4)
+
+    # pysph_iad/scenes/blob/__init__.py
+    class Blob(Scene):
+        name, params = "blob", BlobParams
+        def setup(self, cfg, outdir=None):
+            from pysph_iad.scenes.blob.model import setup   # numpy only when it runs
+            return setup(cfg)
+    SCENE = register_scene(Blob())
+
+and one line in :mod:`pysph_iad.scenes` importing the package (built-in scenes), or
+``register_scene(Blob())`` from your own code before loading the namelist.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
+
+from pysph_iad.errors import ConfigError
+from pysph_iad.groups import register_scene_params, unregister_scene_params
+
+if TYPE_CHECKING:  # (annotations only: this module imports no numpy)
+    import numpy as np
+
+    from pysph_iad.config import Config
+    from pysph_iad.state import ParticleState
+
+#: The radial quantities of the profile figures, and the names an exact solution's profiles use.
+QUANTITIES = ("density", "radial velocity", "pressure", "specific internal energy")
+
+#: (group, key, message): a problem a scene's cross_check found; key may be None.
+Problem = tuple[str, "str | None", str]
+
+
+@dataclass(frozen=True)
+class ExactSolution:
+    """What ``plot`` and ``compare`` overlay: radial profiles of the exact (or model) solution
+    at one time, about the box centre.
+
+    ``profiles(r)`` returns {quantity: values at r} for any of :data:`QUANTITIES` the solution
+    gives (the others get no curve); ``radius`` is its characteristic radius (Sedov: the
+    shock), to which the figures sample it (None: the particles' extent); ``marks`` are
+    vertical lines, (label, radius), drawn as ``label = radius``."""
+
+    label: str
+    profiles: Callable[["np.ndarray"], Mapping[str, "np.ndarray"]]
+    radius: float | None = None
+    marks: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A column of ``compare``'s table: ``measure(...)[key]`` formatted by ``fmt``; with
+    ``legend`` (a format string too), also in the run's legend."""
+
+    key: str
+    header: str
+    fmt: str = "{:.4g}"
+    legend: str | None = None
+
+
+class Scene:
+    """Base class of a scene: override what the scene has (see the module's table). Every
+    method receives the validated :class:`~pysph_iad.config.Config`; ``cfg.scene`` is the
+    scene's ``params`` instance."""
+
+    name: ClassVar[str] = ""
+    params: ClassVar[type | None] = None
+    #: extra per-particle fields the scene's particles carry (declared in pysph_iad.fields)
+    fields: ClassVar[tuple[str, ...]] = ()
+    #: the columns of monitor()'s rows (after step, time); none: no scene_diagnostics.csv
+    monitor_columns: ClassVar[tuple[str, ...]] = ()
+    #: compare's table columns, from measure()
+    metrics: ClassVar[tuple[Metric, ...]] = ()
+    #: the quantity (one of QUANTITIES) compare draws against radius
+    profile: ClassVar[str] = "density"
+
+    def setup(self, cfg: "Config", outdir: Path | None = None) -> "ParticleState":
+        """The initial particles. ``outdir``: the run's output folder (for set-up products)."""
+        raise NotImplementedError(f"scene {self.name!r} defines no setup")
+
+    def cross_check(self, cfg: "Config") -> list[Problem]:
+        """Combinations of groups the scene cannot run with, as (group, key, message); called
+        by the loader before any work. Keep it cheap (no set-up, no compiled code)."""
+        return []
+
+    def monitor(self, cfg: "Config", state: "ParticleState") -> dict[str, float]:
+        """One row of ``scene_diagnostics.csv`` (the keys of ``monitor_columns``)."""
+        return {}
+
+    def measure(self, cfg: "Config", state: "ParticleState") -> dict[str, Any]:
+        """The scene's measurements of a state (errors against its exact solution, ...)."""
+        return {}
+
+    def report(self, cfg: "Config", state: "ParticleState", outdir: Path) -> dict | None:
+        """At the end of a run that reached t_end: write and return the scene's results."""
+        return None
+
+    def exact(self, cfg: "Config", t: float) -> ExactSolution | None:
+        """The exact solution at time t, or None; raise ValueError saying why when it cannot
+        be had for this configuration or time."""
+        return None
+
+    def figures(self, cfg: "Config", state: "ParticleState", outdir: Path) -> list[Path]:
+        """Scene-specific figures of a finished run (beside plot's generic ones)."""
+        return []
+
+    # ---------------------------------------------------------------- helpers
+    def check(self, cfg: "Config") -> None:
+        """Raise the ConfigError of cross_check's first problem (for set-ups handed a
+        config that did not come through the loader)."""
+        problems = self.cross_check(cfg)
+        if problems:
+            group, key, msg = problems[0]
+            raise ConfigError(str(cfg.path or "<namelist>"), group, key, msg)
+
+    def __repr__(self) -> str:
+        return f"<scene {self.name!r} ({type(self).__module__}.{type(self).__qualname__})>"
+
+
+_SCENES: dict[str, Scene] = {}
+
+
+def register_scene(scene: Scene) -> Scene:
+    """Register ``scene`` under ``scene.name``, its ``params`` as the group ``&<name>``;
+    returns it. The same class again (a reload) replaces it; another class under a taken
+    name is an error."""
+    if not isinstance(scene, Scene):
+        raise TypeError(f"{scene!r} is not a pysph_iad.scenes.base.Scene")
+    if scene.params is None:
+        raise TypeError(f"scene {scene.name!r} has no params class")
+    old = _SCENES.get(scene.name)
+    if old is not None and (type(old).__module__, type(old).__qualname__) != \
+            (type(scene).__module__, type(scene).__qualname__):
+        raise ValueError(f"scene {scene.name!r} is already registered as {old!r}")
+    register_scene_params(scene.name, scene.params)
+    _SCENES[scene.name] = scene
+    return scene
+
+
+def unregister_scene(name: str) -> None:
+    """Forget a scene and its group (for tests that register throw-away scenes)."""
+    _SCENES.pop(name, None)
+    unregister_scene_params(name)
+
+
+def get_scene(name: str) -> Scene:
+    """The registered scene ``name`` (KeyError naming the registered ones if none)."""
+    try:
+        return _SCENES[name]
+    except KeyError:
+        raise KeyError(f"no scene {name!r} is registered (registered: "
+                       f"{', '.join(sorted(_SCENES)) or 'none'})") from None
+
+
+def find_scene(name: str | None) -> Scene | None:
+    """The registered scene ``name``, or None (a params-only group, or no name)."""
+    return _SCENES.get(name) if name else None
+
+
+def scenes() -> Mapping[str, Scene]:
+    """Read-only view: name -> scene."""
+    return MappingProxyType(_SCENES)
+
+
+__all__ = ["QUANTITIES", "ExactSolution", "Metric", "Problem", "Scene", "find_scene",
+           "get_scene", "register_scene", "scenes", "unregister_scene"]
