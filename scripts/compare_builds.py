@@ -1,0 +1,82 @@
+"""Run the shipped scenes, shortened, with this checkout and with another one (its own .venv),
+and compare the snapshots dataset by dataset, bit for bit.
+
+The check behind a refactoring's "results unchanged": each scene runs a few steps at a small
+size from the same namelist text in both checkouts, and every dataset of /PartType0 of the
+last snapshot is compared with np.array_equal (and, where not equal, the largest relative
+difference is printed).
+
+    .venv/bin/python scripts/compare_builds.py /path/to/other/checkout [--steps 6]
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+# (namelist, {key: value} substitutions that shrink it)
+CASES = {
+    "sedov": ("sedov.nml", {"nside": "12"}),
+    "sedov2d": ("sedov2d.nml", {"nside": "32"}),
+    "polytrope_n1.5": ("polytrope_n1.5.nml", {"particles": "1500", "relax": "'none'"}),
+    "thermal_wave": ("thermal_wave.nml", {"nside": "12"}),
+}
+
+
+def shrink(text: str, subs: dict[str, str]) -> str:
+    for key, value in subs.items():
+        text, n = re.subn(rf"(?m)^(\s*{key}\s*=\s*)[^,!\n]+", rf"\g<1>{value}", text)
+        if not n:
+            raise SystemExit(f"key {key} not found in the namelist")
+    return text
+
+
+def run(checkout: Path, nml: Path, out: Path, steps: int) -> Path:
+    cmd = [str(checkout / ".venv/bin/python"), "-m", "pysph_iad", str(nml), "--max-steps",
+           str(steps), "--output", str(out), "--quiet", "--threads", "2"]
+    res = subprocess.run(cmd, capture_output=True, text=True, cwd=out.parent)
+    if res.returncode:
+        raise SystemExit(f"{checkout}: {nml.name} failed:\n{res.stderr[-2000:]}")
+    return sorted(out.glob("snapshot_[0-9]*.hdf5"))[-1]
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("other", type=Path, help="the other checkout (with its own .venv)")
+    p.add_argument("--steps", type=int, default=6)
+    a = p.parse_args()
+    differ = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, (file, subs) in CASES.items():
+            nml = Path(tmp) / f"{name}.nml"
+            nml.write_text(shrink((ROOT / "inputs" / file).read_text(), subs))
+            snaps = [run(c, nml, Path(tmp) / f"{name}_{i}", a.steps) for i, c in enumerate((ROOT, a.other))]
+            with h5py.File(snaps[0]) as f0, h5py.File(snaps[1]) as f1:
+                g0, g1 = f0["PartType0"], f1["PartType0"]
+                lines = []
+                for key in sorted(set(g0) | set(g1)):
+                    if key not in g0 or key not in g1:
+                        lines.append(f"{key}: only in {'this' if key in g0 else 'the other'}")
+                        continue
+                    x, y = g0[key][()], g1[key][()]
+                    if not np.array_equal(x, y):
+                        scale = max(float(np.abs(y).max()), 1e-300)
+                        lines.append(f"{key}: max |diff| / max |value| = "
+                                     f"{float(np.abs(x.astype(float) - y).max()) / scale:.2e}")
+                same_t = f0["Header"].attrs["Time"] == f1["Header"].attrs["Time"]
+                ndata = len(g0)
+            differ += bool(lines) or not same_t
+            print(f"{name}: {snaps[0].name}, {ndata} datasets: "
+                  + ("bit-identical" if not lines and same_t else "; ".join(lines) or "times differ"))
+    return 1 if differ else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
