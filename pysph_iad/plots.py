@@ -1,5 +1,6 @@
-"""Figures of snapshots (density slice, radial profiles with the exact Sedov solution) and of the
-diagnostics time series.
+"""Figures of snapshots (density slice, radial profiles with the scene's exact solution) and of
+the diagnostics time series. Nothing here knows a scene: the overlay is what the snapshot's
+scene returns from ``exact(cfg, t)`` (:class:`pysph_iad.scenes.base.ExactSolution`).
 
 Figures are built with :class:`matplotlib.figure.Figure` and saved through the Agg renderer: no
 display is needed and pyplot's global backend / figure list is never touched, so calling these
@@ -18,11 +19,11 @@ from matplotlib.ticker import MaxNLocator
 
 from pysph_iad.loader import config_from_text
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.reference.sedov_exact import SedovSolution
 from pysph_iad.io.snapshot import SnapshotMeta, latest_snapshot, read_snapshot
+from pysph_iad.scenes.base import QUANTITIES, ExactSolution, Scene, find_scene, scenes
 from pysph_iad.state import ParticleState
 
-__all__ = ["plot_snapshot", "plot_diagnostics", "plot_run"]
+__all__ = ["plot_snapshot", "plot_diagnostics", "plot_run", "exact_for", "radial_fields"]
 
 _DPI = 120
 
@@ -42,13 +43,27 @@ def _binned_mean(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> tuple[np.nd
     return 0.5 * (edges[:-1] + edges[1:])[has], sums[has] / counts[has]
 
 
-def _sedov_exact(meta: SnapshotMeta, exact: str | None) -> tuple[SedovSolution, float] | None:
-    """The exact solution to overlay, or None. ``exact``: "auto" (if the namelist says 'sedov'),
-    "sedov" (required: raise if impossible) or None (never)."""
+def scenes_with_exact() -> list[str]:
+    """The registered scenes that define ``exact``."""
+    return sorted(n for n, sc in scenes().items() if type(sc).exact is not Scene.exact)
+
+
+def exact_for(cfg: Any, t: float) -> ExactSolution | None:
+    """The exact solution of ``cfg``'s scene at t, or None (no scene object, no solution);
+    ValueError from the scene says why it cannot be had."""
+    scene = find_scene(cfg.run.scene)
+    return scene.exact(cfg, t) if scene is not None else None
+
+
+def _exact_solution(meta: SnapshotMeta, exact: str | None) -> ExactSolution | None:
+    """The exact solution to overlay, or None. ``exact``: "auto" (the snapshot's scene's, if
+    it has one), a scene's name (required: raise if the snapshot is not of that scene or the
+    solution cannot be had) or None / "none" (never)."""
     if exact is None or exact == "none":
         return None
-    if exact not in ("auto", "sedov"):
-        raise ValueError(f"exact must be 'auto', 'sedov' or None, got {exact!r}")
+    if exact != "auto" and exact not in scenes_with_exact():
+        raise ValueError(f"exact must be 'auto', None or the name of a scene with an exact "
+                         f"solution ({', '.join(scenes_with_exact())}), got {exact!r}")
     why = None
     cfg = None
     if not meta.namelist_text.strip():
@@ -58,19 +73,36 @@ def _sedov_exact(meta: SnapshotMeta, exact: str | None) -> tuple[SedovSolution, 
             cfg = config_from_text(meta.namelist_text, "<snapshot namelist>")
         except Exception as exc:  # ConfigError, or an unknown scene
             why = f"its namelist does not parse ({exc})"
-    if cfg is not None and cfg.run.scene != "sedov":
-        if exact == "auto":
-            return None
-        why = f"the scene is {cfg.run.scene!r}, not 'sedov'"
-    if cfg is not None and why is None and meta.time <= 0.0:
-        why = "the snapshot is at t = 0"
+    sol = None
+    if cfg is not None and exact != "auto" and cfg.run.scene != exact:
+        why = f"the scene is {cfg.run.scene!r}, not {exact!r}"
+    elif cfg is not None:
+        try:
+            sol = exact_for(cfg, meta.time)
+        except ValueError as exc:
+            why = str(exc)
+        if sol is None and why is None:
+            if exact == "auto":
+                return None
+            why = f"scene {cfg.run.scene!r} gives no exact solution"
     if why is not None:
-        if exact == "sedov":
-            raise ValueError(f"cannot overlay the exact Sedov solution: {why}")
+        if exact != "auto":
+            raise ValueError(f"cannot overlay the exact solution: {why}")
         warnings.warn(f"no exact-solution overlay: {why}", stacklevel=3)
         return None
-    sol = SedovSolution(cfg.eos.gamma, meta.ndim, rho0=cfg.scene.rho0, energy=cfg.scene.e_blast)
-    return sol, cfg.eos.gamma
+    return sol
+
+
+def radial_fields(state: ParticleState, ndim: int, box_lo, box_hi) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Distance of each particle from the box centre and the quantities of :data:`QUANTITIES`
+    (density, radial velocity, pressure, specific internal energy) per particle."""
+    centre = 0.5 * (np.array(box_lo) + np.array(box_hi))
+    d = state.pos[:, :ndim] - centre[:ndim]
+    r = np.linalg.norm(d, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vr = np.where(r > 0, np.einsum("ij,ij->i", state.vel[:, :ndim], d) / r, 0.0)
+    values = (state.rho, vr, state.pressure, state.u)
+    return r, dict(zip(QUANTITIES, values))
 
 
 def _title(snapshot: Path, meta: SnapshotMeta) -> str:
@@ -123,28 +155,18 @@ def _slice_figure(state: ParticleState, meta: SnapshotMeta, title: str) -> Figur
 
 
 def _profiles_figure(state: ParticleState, meta: SnapshotMeta, title: str,
-                     sedov: tuple[SedovSolution, float] | None) -> Figure:
+                     exact: ExactSolution | None) -> Figure:
     nd = meta.ndim
-    centre = 0.5 * (np.array(meta.box_lo) + np.array(meta.box_hi))
-    d = state.pos[:, :nd] - centre[:nd]
-    r = np.linalg.norm(d, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        vr = np.where(r > 0, np.einsum("ij,ij->i", state.vel[:, :nd], d) / r, 0.0)
-    fields = [("density", state.rho), ("radial velocity", vr), ("pressure", state.pressure),
-              ("specific internal energy", state.u)]
+    r, by_name = radial_fields(state, nd, meta.box_lo, meta.box_hi)
+    fields = list(by_name.items())
     rmax = float(r.max()) if r.size else 1.0
     nbins = int(np.clip(1.5 * state.n ** (1.0 / nd), 10, 200)) if state.n else 10
     edges = np.linspace(0.0, rmax * (1 + 1e-9) or 1.0, nbins + 1)
-    exact_vals: list[np.ndarray] = []
-    rs = None
-    if sedov is not None:
-        sol, gamma = sedov
-        rs = sol.shock_radius(meta.time)
-        rx = np.linspace(0.0, max(rmax, 1.2 * rs), 2000)
-        rho_x, v_x, p_x = sol.profile(rx, meta.time)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u_x = np.where(rho_x > 0, p_x / ((gamma - 1.0) * rho_x), np.nan)
-        exact_vals = [rho_x, v_x, p_x, u_x]
+    exact_vals: dict[str, np.ndarray] = {}
+    if exact is not None:
+        extent = max(rmax, 1.2 * exact.radius) if exact.radius is not None else rmax
+        rx = np.linspace(0.0, extent, 2000)
+        exact_vals = dict(exact.profiles(rx))
     fig = Figure(figsize=(10, 7.5), layout="constrained")
     axes = fig.subplots(2, 2, sharex=True).ravel()
     for k, (ax, (name, q)) in enumerate(zip(axes, fields)):
@@ -155,10 +177,12 @@ def _profiles_figure(state: ParticleState, meta: SnapshotMeta, title: str,
         if name == "specific internal energy" and pos_q.size and pos_q.max() > 100 * pos_q.min():
             ax.set_yscale("log")
             ax.set_ylim(pos_q.min() / 2, pos_q.max() * 2)  # the exact u diverges at r = 0
-        if exact_vals:
+        if exact is not None and (name in exact_vals or exact.marks):
             ylim = ax.get_ylim() if ax.get_yscale() == "log" else None
-            ax.plot(rx, exact_vals[k], "-", lw=1.5, color="C3", label="exact Sedov")
-            ax.axvline(rs, color="C3", ls=":", lw=1, label=f"exact shock R = {rs:.3g}")
+            if name in exact_vals:
+                ax.plot(rx, exact_vals[name], "-", lw=1.5, color="C3", label=exact.label)
+            for what, where in exact.marks:
+                ax.axvline(where, color="C3", ls=":", lw=1, label=f"{what} = {where:.3g}")
             if ylim is not None:
                 ax.set_ylim(ylim)
         ax.set_ylabel(name)
@@ -182,9 +206,10 @@ def plot_snapshot(snapshot: Path, out_dir: Path | None = None,
     Args:
         snapshot: the HDF5 snapshot.
         out_dir: where to write (default: the snapshot's folder).
-        exact: "auto": overlay the exact Sedov solution and shock radius when the snapshot's
-            namelist says scene 'sedov' (gamma from &eos, rho0 and e_blast from &sedov);
-            "sedov": the same but raise ValueError if it cannot be done; None: no overlay.
+        exact: "auto": overlay the exact solution of the snapshot's scene (its ``exact(cfg,
+            t)``, from the namelist the snapshot holds) when it has one; a scene's name
+            (e.g. "sedov"): the same, but raise ValueError if the snapshot is not of that
+            scene or the solution cannot be had; None: no overlay.
 
     Returns:
         The paths written.
@@ -193,10 +218,10 @@ def plot_snapshot(snapshot: Path, out_dir: Path | None = None,
     state, meta = read_snapshot(snapshot)
     out = Path(out_dir) if out_dir is not None else snapshot.parent
     out.mkdir(parents=True, exist_ok=True)
-    sedov = _sedov_exact(meta, exact)
+    solution = _exact_solution(meta, exact)
     title = _title(snapshot, meta)
     return [_save(_slice_figure(state, meta, title), out / f"{snapshot.stem}_slice.png"),
-            _save(_profiles_figure(state, meta, title, sedov), out / f"{snapshot.stem}_profiles.png")]
+            _save(_profiles_figure(state, meta, title, solution), out / f"{snapshot.stem}_profiles.png")]
 
 
 def _log_if_positive(ax: Any) -> None:

@@ -2,9 +2,11 @@
 exists to answer (which is more accurate, at what cost).
 
 `python -m pysph_iad compare RUN_DIR [RUN_DIR ...] --output FILE.png` reads each run's newest
-snapshot and diagnostics and draws the radial density profile of every run against the exact
-Sedov solution (when the scene is 'sedov'), the relative energy error against time, and prints
-a table: scheme, N, steps, wall time, L1 and shock-radius error (Sedov), |dE|/E0.
+snapshot and diagnostics and draws the radial profile of the scene's quantity (its
+``profile``: Sedov's density, the thermal wave's u) of every run against the scene's exact
+solution (its ``exact``, when it has one), the relative energy error against time, and prints
+a table: scheme, N, steps, wall time, the scene's ``metrics`` (from its ``measure``: Sedov's L1
+and shock-radius error), |dE|/E0. Nothing here knows a particular scene.
 """
 from __future__ import annotations
 
@@ -17,8 +19,9 @@ from matplotlib.figure import Figure
 from pysph_iad.loader import config_from_text
 from pysph_iad.io.diagnostics import read_diagnostics
 from pysph_iad.errors import PysphError
-from pysph_iad.reference.sedov_exact import SedovSolution
 from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+from pysph_iad.plots import exact_for, radial_fields
+from pysph_iad.scenes.base import Scene, find_scene
 
 
 def summarise(run_dir: Path) -> dict:
@@ -29,41 +32,52 @@ def summarise(run_dir: Path) -> dict:
     cfg = config_from_text(meta.namelist_text, str(snap))
     diag = read_diagnostics(run_dir / "diagnostics.csv")
     e = diag["e_tot"]
-    out = {"dir": run_dir, "state": state, "cfg": cfg, "diag": diag,
+    scene = find_scene(cfg.run.scene) or Scene()
+    out = {"dir": run_dir, "state": state, "cfg": cfg, "diag": diag, "scene": scene,
            "scheme": cfg.sph.scheme, "n": state.n, "steps": int(diag["step"][-1]),
            "wall": float(diag["wall"][-1]), "energy_drift": float(np.max(np.abs(e - e[0])) / abs(e[0]))}
-    if cfg.run.scene == "sedov":
-        from pysph_iad.scenes.sedov import measure
-        out.update(measure(cfg, state))
+    if scene.metrics:
+        out.update(scene.measure(cfg, state))
     return out
 
 
 def compare(run_dirs: list[Path], out_png: Path) -> tuple[Path, str]:
     runs = [summarise(Path(d)) for d in run_dirs]
+    first = runs[0]
+    scene = first["scene"]
+    quantity = scene.profile
     fig = Figure(figsize=(11, 4.5))
     ax_rho, ax_e = fig.subplots(1, 2)
     for r in runs:
         st, cfg = r["state"], r["cfg"]
-        ndim = cfg.domain.ndim
-        centre = 0.5 * (np.array(cfg.domain.box_lo) + np.array(cfg.domain.box_hi))
-        rad = np.linalg.norm(st.pos[:, :ndim] - centre[:ndim], axis=1)
+        rad, values = radial_fields(st, cfg.domain.ndim, cfg.domain.box_lo, cfg.domain.box_hi)
         edges = np.linspace(0.0, rad.max(), 120)
         idx = np.digitize(rad, edges) - 1
         cnt = np.bincount(idx, minlength=edges.size)[: edges.size - 1]
-        tot = np.bincount(idx, weights=st.rho, minlength=edges.size)[: edges.size - 1]
+        tot = np.bincount(idx, weights=values[quantity], minlength=edges.size)[: edges.size - 1]
         ok = cnt > 0
-        label = f"{r['scheme']} (N={r['n']})" + (f", L1 {r['l1_density']:.3f}" if "l1_density" in r else "")
+        label = f"{r['scheme']} (N={r['n']})" + "".join(
+            ", " + m.legend.format(r[m.key]) for m in r["scene"].metrics if m.legend and m.key in r)
         ax_rho.plot(0.5 * (edges[1:] + edges[:-1])[ok], tot[ok] / cnt[ok], label=label)
         d = r["diag"]
         ax_e.plot(d["time"], (d["e_tot"] - d["e_tot"][0]) / abs(d["e_tot"][0]), label=r["scheme"])
-    first = runs[0]
-    if first["cfg"].run.scene == "sedov":
+    try:
+        exact = exact_for(first["cfg"], first["state"].time)
+    except ValueError:
+        exact = None
+    if exact is not None:
+        t = first["state"].time
         cfg = first["cfg"]
-        exact = SedovSolution(cfg.eos.gamma, cfg.domain.ndim, cfg.scene.rho0, cfg.scene.e_blast)
-        rr = np.linspace(1e-4, 1.5 * exact.shock_radius(first["state"].time), 800)
-        ax_rho.plot(rr, exact.profile(rr, first["state"].time)[0], "k--", label="exact Sedov")
+        if exact.radius is not None:
+            rr = np.linspace(1e-4, 1.5 * exact.radius, 800)
+        else:
+            rad, _ = radial_fields(first["state"], cfg.domain.ndim, cfg.domain.box_lo, cfg.domain.box_hi)
+            rr = np.linspace(1e-4 * rad.max(), rad.max(), 800)
+        prof = exact.profiles(rr)
+        if quantity in prof:
+            ax_rho.plot(rr, prof[quantity], "k--", label=exact.label)
     ax_rho.set_xlabel("r (distance from the box centre)")
-    ax_rho.set_ylabel("density (binned mean)")
+    ax_rho.set_ylabel(f"{quantity} (binned mean)")
     ax_rho.set_title(f"t = {first['state'].time:.4g}")
     ax_rho.legend(fontsize=8)
     ax_e.set_xlabel("time")
@@ -73,13 +87,13 @@ def compare(run_dirs: list[Path], out_png: Path) -> tuple[Path, str]:
     fig.tight_layout()
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=110)
-    lines = ["| run | scheme | N | steps | wall s | L1 | shock radius error | max abs(dE)/E0 |",
-             "|---|---|---|---|---|---|---|---|"]
+    metrics = scene.metrics
+    lines = ["| run | scheme | N | steps | wall s | " + "".join(f"{m.header} | " for m in metrics)
+             + "max abs(dE)/E0 |", "|---|---|---|---|---|" + "---|" * len(metrics) + "---|"]
     for r in runs:
-        l1 = f"{r['l1_density']:.4f}" if "l1_density" in r else "-"
-        rs = f"{100 * r['shock_radius_error']:.2f}%" if "shock_radius_error" in r else "-"
-        lines.append(f"| {r['dir']} | {r['scheme']} | {r['n']} | {r['steps']} | {r['wall']:.1f} | {l1} | {rs} "
-                     f"| {r['energy_drift']:.1e} |")
+        cells = "".join((m.fmt.format(r[m.key]) if m.key in r else "-") + " | " for m in metrics)
+        lines.append(f"| {r['dir']} | {r['scheme']} | {r['n']} | {r['steps']} | {r['wall']:.1f} | {cells}"
+                     f"{r['energy_drift']:.1e} |")
     return out_png, "\n".join(lines)
 
 
