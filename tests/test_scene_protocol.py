@@ -24,7 +24,7 @@ from pysph_iad.scenes import ExactSolution, Metric, Scene, get_scene, register_s
 from pysph_iad.studies.compare import compare
 
 PKG = Path(__file__).resolve().parents[1] / "pysph_iad"
-TAG = fields.declare(fields.Field("blob_tag", np.int32, (), "derived", "BlobTag",
+TAG = fields.declare(fields.Field("blob_tag", np.int32, (), "evolved", "BlobTag",
                                   doc="test-only: 1 for particles in the central blob"))
 
 

@@ -48,6 +48,7 @@ and one line in :mod:`pysph_iad.scenes` importing the package (built-in scenes),
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -155,6 +156,52 @@ class Scene:
         return f"<scene {self.name!r} ({type(self).__module__}.{type(self).__qualname__})>"
 
 
+class ModuleScene(Scene):
+    """A scene whose behaviour is the functions of one module, ``implementation`` (a dotted
+    name), imported on the first call: ``setup(cfg, outdir)``, ``monitor``, ``measure``,
+    ``report`` and, where the module defines them, ``exact(cfg, t)`` and ``figures``. The
+    scene object stays cheap to import (validation needs only ``name``, ``params`` and
+    ``cross_check``)."""
+
+    implementation: ClassVar[str] = ""
+
+    def module(self) -> Any:
+        return importlib.import_module(self.implementation)
+
+    def setup(self, cfg, outdir=None):
+        return self.module().setup(cfg, outdir)
+
+    def monitor(self, cfg, state):
+        return self.module().monitor(cfg, state)
+
+    def measure(self, cfg, state):
+        return self.module().measure(cfg, state)
+
+    def report(self, cfg, state, outdir):
+        return self.module().report(cfg, state, outdir)
+
+    def exact(self, cfg, t):
+        fn = getattr(self.module(), "exact", None)
+        return fn(cfg, t) if fn is not None else None
+
+    def figures(self, cfg, state, outdir):
+        fn = getattr(self.module(), "figures", None)
+        return fn(cfg, state, outdir) if fn is not None else []
+
+
+def lazy_attributes(package: str, implementation: str) -> Callable[[str], Any]:
+    """A module ``__getattr__`` for a scene package: its implementation's names (``setup``,
+    ``measure``, ...) reachable from the package, the module imported on first use."""
+    def __getattr__(name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        try:
+            return getattr(importlib.import_module(implementation), name)
+        except AttributeError:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
+    return __getattr__
+
+
 _SCENES: dict[str, Scene] = {}
 
 
@@ -200,5 +247,5 @@ def scenes() -> Mapping[str, Scene]:
     return MappingProxyType(_SCENES)
 
 
-__all__ = ["QUANTITIES", "ExactSolution", "Metric", "Problem", "Scene", "find_scene",
+__all__ = ["QUANTITIES", "ExactSolution", "Metric", "ModuleScene", "Problem", "Scene", "find_scene", "lazy_attributes",
            "get_scene", "register_scene", "scenes", "unregister_scene"]

@@ -7,19 +7,15 @@ when a method runs. Its functions are reachable here too (``pysph_iad.scenes.pol
 """
 from __future__ import annotations
 
-import importlib
-from pathlib import Path
-
-from pysph_iad.scenes.base import Metric, Scene, register_scene
+from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register_scene
 from pysph_iad.scenes.polytrope.params import PolytropeParams
 
-_IMPL = "pysph_iad.scenes.polytrope.star"
 
-
-class PolytropeScene(Scene):
+class PolytropeScene(ModuleScene):
     """A self-gravitating Lane-Emden star, relaxed, then evolved freely."""
 
     name = "polytrope"
+    implementation = "pysph_iad.scenes.polytrope.star"
     params = PolytropeParams
     # (the energies of every step are in diagnostics.csv already)
     monitor_columns = ("rho_c", "rho_c_model", "r_s", "r_s_model")
@@ -49,34 +45,7 @@ class PolytropeScene(Scene):
                             "to be in equilibrium)"))
         return out
 
-    def setup(self, cfg, outdir: Path | None = None):
-        return _impl().setup(cfg, outdir)
 
-    def monitor(self, cfg, state):
-        return _impl().monitor(cfg, state)
-
-    def measure(self, cfg, state):
-        return _impl().measure(cfg, state)
-
-    def report(self, cfg, state, outdir: Path):
-        return _impl().report(cfg, state, outdir)
-
-    def exact(self, cfg, t: float):
-        return _impl().exact(cfg, t)
-
-
-def _impl():
-    return importlib.import_module(_IMPL)
-
-
-def __getattr__(name: str):
-    """setup, relax_star, model, measure, ... of the implementation, on first use."""
-    if name.startswith("__"):
-        raise AttributeError(name)
-    try:
-        return getattr(_impl(), name)
-    except AttributeError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-
+__getattr__ = lazy_attributes(__name__, PolytropeScene.implementation)
 
 SCENE = register_scene(PolytropeScene())

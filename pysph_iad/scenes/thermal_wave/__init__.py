@@ -8,19 +8,15 @@ when a method runs. Its functions are reachable here too
 """
 from __future__ import annotations
 
-import importlib
-from pathlib import Path
-
-from pysph_iad.scenes.base import Metric, Scene, register_scene
+from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register_scene
 from pysph_iad.scenes.thermal_wave.params import ThermalWaveParams
 
-_IMPL = "pysph_iad.scenes.thermal_wave.wave"
 
-
-class ThermalWave(Scene):
+class ThermalWave(ModuleScene):
     """A spherical thermal wave through particles at rest, against eq. 26."""
 
     name = "thermal_wave"
+    implementation = "pysph_iad.scenes.thermal_wave.wave"
     params = ThermalWaveParams
     metrics = (Metric("l2", "L2", "{:.4f}", legend="L2 {:.3f}"),
                Metric("linf", "max error", "{:.2%}"))
@@ -32,31 +28,7 @@ class ThermalWave(Scene):
                      "ndim = 3")]
         return []
 
-    def setup(self, cfg, outdir: Path | None = None):
-        return _impl().setup(cfg, outdir)
 
-    def measure(self, cfg, state):
-        return _impl().measure(cfg, state)
-
-    def report(self, cfg, state, outdir: Path):
-        return _impl().report(cfg, state, outdir)
-
-    def exact(self, cfg, t: float):
-        return _impl().exact(cfg, t)
-
-
-def _impl():
-    return importlib.import_module(_IMPL)
-
-
-def __getattr__(name: str):
-    """setup, measure, u_exact, uniform_density_masses, ... of the implementation, on first use."""
-    if name.startswith("__"):
-        raise AttributeError(name)
-    try:
-        return getattr(_impl(), name)
-    except AttributeError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-
+__getattr__ = lazy_attributes(__name__, ThermalWave.implementation)
 
 SCENE = register_scene(ThermalWave())
