@@ -8,18 +8,15 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Callable
 
 from pysph_iad.errors import PysphError
 
-USAGE = """\
+from pysph_iad.studies import COMMANDS as STUDY_COMMANDS, command as study_command
+
+RUN_USAGE = """\
 python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT] [--max-steps K]
-                             (NAMELIST: a file, or a shipped scene's name, e.g. sedov)
-python -m pysph_iad list            (the shipped namelists, with their first comment line)
-python -m pysph_iad plot SNAPSHOT [--output DIR]
-python -m pysph_iad keys            (every namelist key, as a markdown table)
-python -m pysph_iad compare RUN_DIR [RUN_DIR ...] [--output FILE.png]
-python -m pysph_iad thermal-wave-study [--quick] [--nside N] [--nb NB ...] --output DIR
-python -m pysph_iad polytrope-study [--quick] [--particles N] [--reuse] --output DIR"""
+                             (NAMELIST: a file, or a shipped scene's name, e.g. sedov)"""
 
 
 def _run_parser() -> argparse.ArgumentParser:
@@ -41,10 +38,6 @@ def _run_parser() -> argparse.ArgumentParser:
     return p
 
 
-#: the first words that are commands, not namelists (no shipped scene may be named so)
-SUBCOMMANDS = ("plot", "compare", "thermal-wave-study", "polytrope-study", "list", "keys")
-
-
 def _list_shipped() -> None:
     from pysph_iad.shipped import first_comment, shipped_names, shipped_namelist
     names = shipped_names()
@@ -57,54 +50,73 @@ def _list_shipped() -> None:
               f"{shipped_namelist(names[0]).parent})")
 
 
+def _plot(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="python -m pysph_iad plot",
+                                description="Density slice and radial profiles of a snapshot (PNG), "
+                                "with the exact solution of its scene when it has one.")
+    p.add_argument("snapshot", type=Path)
+    p.add_argument("--output", type=Path, default=None, metavar="DIR")
+    a = p.parse_args(argv)
+    from pysph_iad.plots import plot_snapshot
+    for png in plot_snapshot(a.snapshot, a.output):
+        print(png)
+    return 0
+
+
+def _list(argv: list[str]) -> int:
+    _list_shipped()
+    return 0
+
+
+def _keys(argv: list[str]) -> int:
+    from pysph_iad.loader import keys_markdown
+    print(keys_markdown())
+    return 0
+
+
+#: command -> (its main(argv) -> exit code, one line of usage): the built-in commands, then
+#: the studies (registered by pysph_iad.studies)
+COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
+    "list": (_list, "(the shipped namelists, with their first comment line)"),
+    "plot": (_plot, "SNAPSHOT [--output DIR]"),
+    "keys": (_keys, "(every namelist key, as a markdown table)"),
+    **{name: (lambda argv, name=name: study_command(name)(argv), usage)
+       for name, (_, usage) in STUDY_COMMANDS.items()},
+}
+#: the first words that are commands, not namelists (no shipped scene may be named so)
+SUBCOMMANDS = tuple(COMMANDS)
+USAGE = "\n".join([RUN_USAGE, *(f"python -m pysph_iad {name} {usage}"
+                                 for name, (_, usage) in COMMANDS.items())])
+
+
+def _run(argv: list[str]) -> int:
+    a = _run_parser().parse_args(argv)
+    from pysph_iad.loader import load_config
+    from pysph_iad.shipped import resolve_namelist
+    path, shipped = resolve_namelist(a.namelist)
+    if shipped and not a.quiet:
+        print(f"namelist: {path} (shipped)")
+    cfg = load_config(path)
+    if a.threads is not None and a.threads < 0:
+        raise PysphError("--threads must be >= 0")
+    from pysph_iad.driver import run
+    run(cfg, output_dir=a.output, restart=a.restart, threads=a.threads, quiet=a.quiet,
+        max_steps=a.max_steps)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if argv and argv[0] == "plot":
-            p = argparse.ArgumentParser(prog="python -m pysph_iad plot",
-                                        description="Density slice and radial profiles of a snapshot (PNG).")
-            p.add_argument("snapshot", type=Path)
-            p.add_argument("--output", type=Path, default=None, metavar="DIR")
-            a = p.parse_args(argv[1:])
-            from pysph_iad.plots import plot_snapshot
-            for png in plot_snapshot(a.snapshot, a.output):
-                print(png)
-            return 0
-        if argv and argv[0] == "compare":
-            from pysph_iad.studies.compare import main as compare_main
-            return compare_main(argv[1:])
-        if argv and argv[0] == "thermal-wave-study":
-            from pysph_iad.studies.thermal_wave import main as study_main
-            return study_main(argv[1:])
-        if argv and argv[0] == "polytrope-study":
-            from pysph_iad.studies.polytrope import main as polytrope_main
-            return polytrope_main(argv[1:])
-        if argv and argv[0] == "list":
-            _list_shipped()
-            return 0
-        if argv and argv[0] == "keys":
-            from pysph_iad.loader import keys_markdown
-            print(keys_markdown())
-            return 0
-        a = _run_parser().parse_args(argv)
-        from pysph_iad.loader import load_config
-        from pysph_iad.shipped import resolve_namelist
-        path, shipped = resolve_namelist(a.namelist)
-        if shipped and not a.quiet:
-            print(f"namelist: {path} (shipped)")
-        cfg = load_config(path)
-        if a.threads is not None and a.threads < 0:
-            raise PysphError("--threads must be >= 0")
-        from pysph_iad.driver import run
-        run(cfg, output_dir=a.output, restart=a.restart, threads=a.threads, quiet=a.quiet,
-            max_steps=a.max_steps)
+        if argv and argv[0] in COMMANDS:
+            return COMMANDS[argv[0]][0](argv[1:])
+        return _run(argv)
     except PysphError as exc:
         print(f"pysph_iad: error: {exc}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # the reader went away (`... keys | head`): no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    return 0
 
 
 if __name__ == "__main__":

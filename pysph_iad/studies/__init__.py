@@ -1,1 +1,24 @@
-"""studies"""
+"""Study commands: sets of runs with tables and figures (:mod:`pysph_iad.studies.common` holds
+what they share).
+
+:data:`COMMANDS` registers them with the command line (``python -m pysph_iad <command>``):
+command -> (module, one line of usage). Each module has ``main(argv) -> int``; it is imported
+only when its command runs. A new study is a module here and one line in the table.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Callable
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "compare": ("pysph_iad.studies.compare", "RUN_DIR [RUN_DIR ...] [--output FILE.png]"),
+    "thermal-wave-study": ("pysph_iad.studies.thermal_wave",
+                           "[--quick] [--nside N] [--nb NB ...] [--reuse] --output DIR"),
+    "polytrope-study": ("pysph_iad.studies.polytrope",
+                        "[--quick] [--particles N] [--reuse] --output DIR"),
+}
+
+
+def command(name: str) -> Callable[[list[str]], int]:
+    """The ``main`` of the study command ``name``."""
+    return importlib.import_module(COMMANDS[name][0]).main

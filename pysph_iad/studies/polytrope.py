@@ -19,25 +19,16 @@ their files, and only runs the missing ones.
 """
 from __future__ import annotations
 
-import argparse
-import contextlib
-import csv
-import io
-import json
-import time
+import math
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from pysph_iad.config import Config
-from pysph_iad.loader import load_config
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
-from pysph_iad.driver import run
 from pysph_iad.errors import PysphError
-from pysph_iad.shipped import shipped_namelist
-from pysph_iad.scenes import polytrope as polytrope_scene
-from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+from pysph_iad.studies import common
 
 NAMELISTS = {1.5: "polytrope_n1.5.nml", 2.5: "polytrope_n2.5.nml"}
 SCHEMES = ("iad0", "std", "iad0_vector")
@@ -72,46 +63,32 @@ def case_config(index: float, scheme: str, particles: int | None = None, quick: 
                 inputs: Path | None = None) -> Config:
     """The shipped namelist with the scheme (and particles) set; ``fraction`` runs only that
     fraction of its t_end (``quick``: QUICK_PERIODS and QUICK_PARTICLES unless given)."""
-    if inputs is None:  # the shipped copy, wherever the package is installed
-        path = shipped_namelist(NAMELISTS[index])
-    else:
-        path = Path(inputs) / NAMELISTS[index]
-        if not path.is_file():
-            raise PysphError(f"{path} not found")
     over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}}
     if quick:
         particles = particles or QUICK_PARTICLES
         fraction = fraction or QUICK_PERIODS
     if _scene_overrides(particles, relax):
         over["polytrope"] = _scene_overrides(particles, relax)
-    cfg = load_config(path, over)
+    cfg = common.case_config(NAMELISTS[index], over, inputs)
     if fraction is not None:
         t_end = fraction * cfg.run.t_end
-        cfg = load_config(path, {**over, "run": {"t_end": t_end},
-                                 "output": {"plots": False, "dt_snap": t_end / 2}})
+        cfg = common.case_config(NAMELISTS[index], {**over, "run": {"t_end": t_end},
+                                                    "output": {"plots": False, "dt_snap": t_end / 2}},
+                                 inputs)
     return cfg
 
 
 def run_case(index: float, scheme: str, outdir: Path, particles: int | None = None,
              quick: bool = False, threads: int | None = None, reuse: bool = False,
              fraction: float | None = None, relax: str | None = None) -> dict:
-    d = case_dir(outdir, index, scheme)
+    """One star with one scheme in runs/n<index>_<scheme>: the scene's report (Table 2's
+    row) with wall_s and steps; ``reuse``: a finished run is measured again, not run again."""
     cfg = case_config(index, scheme, particles, quick, fraction, relax)
-    if reuse and (d / "polytrope_report.json").is_file():
-        # measured again from the stored run (its last snapshot and series), so that the table
-        # follows the current measurement code
-        last = latest_snapshot(d)
-        state = read_snapshot(last)[0] if last is not None else None
-        if state is not None and state.time >= cfg.run.t_end * (1 - 1e-9):
-            with contextlib.redirect_stdout(io.StringIO()):
-                rep = polytrope_scene.report(cfg, state, d)
-            return dict(rep) | {"wall_s": float("nan"), "reused": True}
-    t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):  # the scene's report line: ours is below
-        res = run(cfg, output_dir=d, threads=threads, quiet=True)
-    if res.report is None:
-        raise PysphError(f"{d}: the run stopped before t_end")
-    return dict(res.report) | {"wall_s": time.perf_counter() - t0, "steps": res.steps}
+    c = common.run_case(cfg, case_dir(outdir, index, scheme), threads, reuse,
+                        done_file="polytrope_report.json")
+    if c.reused:
+        return c.report | {"wall_s": math.nan, "reused": True}
+    return c.report | {"wall_s": c.wall, "steps": c.steps}
 
 
 _COLUMNS = ("model", "scheme", "index", "n", "time", "drho_c", "dr_s", "ekin_eint", "de_e0",
@@ -134,13 +111,9 @@ def table_rows(results: list[dict]) -> list[dict]:
     return sorted(rows, key=lambda r: r["model"])
 
 
-def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
+def write_tables(results: list[dict], outdir: Path) -> list[Path]:
+    """polytrope_table2.md, .csv, .json."""
     rows = table_rows(results)
-    csv_path = Path(outdir) / "polytrope_table2.csv"
-    with csv_path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=_COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
     lines = ["| model | scheme | n | N | t_end (s) | drho_c/rho_c (last 10%) | paper "
              "| dR_s/R_s (last 10%) | paper | E_kin/E_int | paper | abs(dE)/E0 | paper |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -151,8 +124,7 @@ def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
                      f"{r['paper_dr_s']:.2g} | {r['ekin_eint']:.1e} | {r['paper_ekin_eint']:.0e} | "
                      f"{r['de_e0']:.1e} | {r['paper_de_e0']:.0e} |")
     relax = sorted({str(r.get("relax", "?")) for r in results})
-    md_path = Path(outdir) / "polytrope_table2.md"
-    md_path.write_text(
+    md = (
         f"Relaxation before the free evolution: {', '.join(relax)}.\n"
         "Polytropes at the end of the free evolution (the paper's Table 2 beside; the paper "
         "lists magnitudes, ours are signed: - is a central density or radius below the "
@@ -161,7 +133,7 @@ def write_tables(results: list[dict], outdir: Path) -> tuple[Path, Path]:
         "outermost particles against the model's over the same outermost mass; E = E_kin + "
         "E_int + E_pot, E0 at the start of the free evolution. In brackets: the means over the last "
         "tenth of the run (the end values depend on the phase of the remaining oscillation).\n\n" + "\n".join(lines) + "\n")
-    return md_path, csv_path
+    return common.write_table(outdir, "polytrope_table2", rows, _COLUMNS, md)
 
 
 def _series(outdir: Path, index: float, scheme: str) -> dict[str, np.ndarray] | None:
@@ -193,8 +165,7 @@ def figure_structure(outdir: Path, stars, schemes: tuple[str, str], path: Path,
                 ax.legend(fontsize=8)
             ax.set_xlabel("t (s)")
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=110)
-    return path
+    return common.save_figure(fig, path)
 
 
 def figure_energy(outdir: Path, stars, path: Path) -> Path:
@@ -219,8 +190,7 @@ def figure_energy(outdir: Path, stars, path: Path) -> Path:
                 ax.legend(fontsize=8)
     fig.suptitle("Kinetic energy stored in the star (numerical noise and oscillation), "
                  "as in the paper's Fig. 9", fontsize=10)
-    fig.savefig(path, dpi=110)
-    return path
+    return common.save_figure(fig, path)
 
 
 def study(outdir: Path, stars=(1.5, 2.5), schemes=SCHEMES, particles: int | None = None,
@@ -237,8 +207,7 @@ def study(outdir: Path, stars=(1.5, 2.5), schemes=SCHEMES, particles: int | None
             log(f"n = {index:g} {scheme:11s} ({MODEL[(index, scheme)]}): N = {r['n']}, {how}: "
                 f"drho_c/rho_c {r['drho_c']:+.3f}, dR_s/R_s {r['dr_s']:+.3f}, "
                 f"E_kin/E_int {r['ekin_eint']:.1e}, |dE|/E0 {r['de_e0']:.1e}")
-    written = list(write_tables(results, outdir))
-    (outdir / "polytrope_table2.json").write_text(json.dumps(table_rows(results), indent=2) + "\n")
+    written = write_tables(results, outdir)
     if "std" in schemes and "iad0" in schemes:
         written.append(figure_structure(outdir, stars, ("iad0", "std"), outdir / "polytrope_fig7.png",
                                         "Polytropes: tensor IAD0 (solid) vs STD (dashed), as in "
@@ -255,11 +224,10 @@ def study(outdir: Path, stars=(1.5, 2.5), schemes=SCHEMES, particles: int | None
 
 
 def main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(
-        prog="python -m pysph_iad polytrope-study",
-        description="Polytropes in equilibrium (the paper's section 3.2): run each star with each "
+    ap = common.study_parser(
+        "polytrope-study",
+        "Polytropes in equilibrium (the paper's section 3.2): run each star with each "
         "scheme; write Table 2 (markdown + CSV, beside the paper's) and Figs. 7-9 (PNG).")
-    ap.add_argument("--output", type=Path, required=True, metavar="DIR")
     ap.add_argument("--stars", type=float, nargs="+", default=[1.5, 2.5], choices=[1.5, 2.5],
                     help="polytropic indices (the shipped namelists)")
     ap.add_argument("--schemes", nargs="+", default=list(SCHEMES), choices=list(SCHEMES))
@@ -275,7 +243,6 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--relax", default=None, choices=["tangential", "free", "tangential_free", "none"],
                     help="relaxation before the free evolution (default: the namelists', "
                     "'tangential' as in the paper)")
-    ap.add_argument("--threads", type=int, default=None, metavar="N")
     a = ap.parse_args(argv)
     if a.fraction is not None and not 0 < a.fraction <= 1:
         raise PysphError("--fraction must be in (0, 1]")

@@ -18,12 +18,7 @@ particles, relative to the wave, ||u - u_exact|| / ||u_exact - u0||.
 """
 from __future__ import annotations
 
-import argparse
-import contextlib
-import csv
-import io
-import json
-import time
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,12 +26,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from pysph_iad.config import Config
-from pysph_iad.loader import load_config
-from pysph_iad.driver import run
-from pysph_iad.errors import PysphError
-from pysph_iad.shipped import shipped_namelist
 from pysph_iad.scenes import thermal_wave as tw
 from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.studies import common
 
 NAMELISTS = {"lattice": "thermal_wave.nml", "perturbed": "thermal_wave_perturbed.nml"}
 FIGURES = {"lattice": "thermal_wave_fig15_lattice.png", "perturbed": "thermal_wave_fig16_perturbed.png"}
@@ -61,28 +53,17 @@ class Case:
 def case_config(distribution: str, nb: float, scheme: str, nside: int | None = None,
                 inputs: Path | None = None) -> Config:
     """The shipped namelist of the distribution with nb and scheme (and nside) overridden."""
-    if inputs is None:  # the shipped copy, wherever the package is installed
-        path = shipped_namelist(NAMELISTS[distribution])
-    else:
-        path = Path(inputs) / NAMELISTS[distribution]
-        if not path.is_file():
-            raise PysphError(f"{path} not found")
-    over: dict = {"sph": {"nb": float(nb), "scheme": scheme}, "output": {"plots": False}}
+    over: dict = {"sph": {"nb": float(nb), "scheme": scheme}}
     if nside is not None:
         over["thermal_wave"] = {"nside": int(nside)}
-    return load_config(path, over)
+    return common.case_config(NAMELISTS[distribution], over, inputs)
 
 
 def run_case(distribution: str, nb: int, scheme: str, outdir: Path, nside: int | None = None,
-             threads: int | None = None) -> Case:
+             threads: int | None = None, reuse: bool = False) -> Case:
     cfg = case_config(distribution, nb, scheme, nside)
-    t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):  # the scene's one-line report: ours is below
-        res = run(cfg, output_dir=outdir, threads=threads, quiet=True)
-    if res.report is None:
-        raise PysphError(f"{outdir}: the run stopped before t_end")
-    return Case(distribution, nb, scheme, cfg, res.report, sorted(set(res.snapshots)), res.steps,
-                time.perf_counter() - t0)
+    c = common.run_case(cfg, outdir, threads, reuse, done_file="thermal_wave_errors.json")
+    return Case(distribution, nb, scheme, cfg, c.report, c.snapshots, c.steps, c.wall)
 
 
 def _profiles(case: Case, edges: np.ndarray) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
@@ -153,8 +134,7 @@ def figure(distribution: str, cases: list[Case], path: Path) -> Path:
             "perturbed": "lattice perturbed by up to 0.3 spacings, masses for rho = 1 (Fig. 16)"}
     fig.suptitle(f"Thermal wave through a {what[distribution]}\nbinned means at each snapshot "
                  "(lighter = earlier): std vs iad0 against eq. 26", fontsize=10)
-    fig.savefig(path, dpi=110)
-    return path
+    return common.save_figure(fig, path)
 
 
 _COLUMNS = ("distribution", "nb", "scheme", "n", "steps", "time", "l2", "linf", "wall_s")
@@ -166,13 +146,9 @@ def table_rows(cases: list[Case]) -> list[dict]:
              "linf": c.result["linf"], "wall_s": round(c.wall, 2)} for c in cases]
 
 
-def write_tables(cases: list[Case], outdir: Path) -> tuple[Path, Path]:
+def write_tables(cases: list[Case], outdir: Path) -> list[Path]:
+    """thermal_wave_l2.md, .csv, .json."""
     rows = table_rows(cases)
-    csv_path = outdir / "thermal_wave_l2.csv"
-    with csv_path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=_COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
     by = {(r["distribution"], r["nb"], r["scheme"]): r for r in rows}
     lines = ["| distribution | nb | N | L2 std | L2 iad0 | iad0 / std | max err std | max err iad0 |",
              "|---|---|---|---|---|---|---|---|"]
@@ -184,16 +160,14 @@ def write_tables(cases: list[Case], outdir: Path) -> tuple[Path, Path]:
             lines.append(f"| {dist} | {nb} | {s['n']} | {s['l2']:.4f} | {i['l2']:.4f} | "
                          f"{i['l2'] / s['l2']:.2f} | {100 * s['linf']:.1f}% | {100 * i['linf']:.1f}% |")
     t = rows[0]["time"] if rows else float("nan")
-    md_path = outdir / "thermal_wave_l2.md"
-    md_path.write_text(
-        f"L2 error against eq. 26 at t = {t:g} s, ||u - u_exact|| / ||u_exact - u0|| (mass-weighted, "
-        "all particles); max err: max |u - u_exact| over the peak of u_exact - u0.\n\n"
-        + "\n".join(lines) + "\n")
-    return md_path, csv_path
+    md = (f"L2 error against eq. 26 at t = {t:g} s, ||u - u_exact|| / ||u_exact - u0|| (mass-weighted, "
+          "all particles); max err: max |u - u_exact| over the peak of u_exact - u0.\n\n"
+          + "\n".join(lines) + "\n")
+    return common.write_table(outdir, "thermal_wave_l2", rows, _COLUMNS, md)
 
 
 def study(outdir: Path, nside: int | None = None, nbs=NBS, distributions=("lattice", "perturbed"),
-          threads: int | None = None, log=print) -> dict:
+          threads: int | None = None, log=print, reuse: bool = False) -> dict:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     cases: list[Case] = []
@@ -201,27 +175,25 @@ def study(outdir: Path, nside: int | None = None, nbs=NBS, distributions=("latti
         for nb in nbs:
             for scheme in SCHEMES:
                 c = run_case(dist, nb, scheme, outdir / "runs" / f"{dist}_nb{nb}_{scheme}", nside,
-                             threads)
+                             threads, reuse)
                 cases.append(c)
                 log(f"{dist:9s} nb {nb:3d} {scheme:4s}: N = {c.result['n']}, {c.steps} steps, "
                     f"L2 = {c.result['l2']:.4f}, max err {100 * c.result['linf']:.2f}% "
-                    f"({c.wall:.1f} s)")
+                    + ("(reused)" if math.isnan(c.wall) else f"({c.wall:.1f} s)"))
     written = [figure(d, [c for c in cases if c.distribution == d], outdir / FIGURES[d])
                for d in distributions]
     written.extend(write_tables(cases, outdir))
-    (outdir / "thermal_wave_l2.json").write_text(json.dumps(table_rows(cases), indent=2) + "\n")
     for p in written:
         log(f"wrote {p}")
     return {"cases": cases, "files": written}
 
 
 def main(argv: list[str]) -> int:
-    ap = argparse.ArgumentParser(
-        prog="python -m pysph_iad thermal-wave-study",
-        description="Thermal wave (the paper's section 4): run std and iad0 on the lattice and the "
+    ap = common.study_parser(
+        "thermal-wave-study",
+        "Thermal wave (the paper's section 4): run std and iad0 on the lattice and the "
         "perturbed lattice for each neighbour number; write Figs. 15-16 (PNG) and the L2 table "
         "(markdown + CSV).")
-    ap.add_argument("--output", type=Path, required=True, metavar="DIR")
     ap.add_argument("--quick", action="store_true",
                     help=f"nside = {QUICK_NSIDE} instead of the namelists' (a few seconds per run)")
     ap.add_argument("--nside", type=int, default=None,
@@ -229,8 +201,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--nb", type=int, nargs="+", default=list(NBS), help="neighbour numbers")
     ap.add_argument("--distribution", nargs="+", default=["lattice", "perturbed"],
                     choices=["lattice", "perturbed"])
-    ap.add_argument("--threads", type=int, default=None, metavar="N")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep finished runs in DIR/runs (a thermal_wave_errors.json present "
+                    "and the last snapshot at t_end): measured again, not run again")
     a = ap.parse_args(argv)
     nside = a.nside if a.nside is not None else (QUICK_NSIDE if a.quick else None)
-    study(a.output, nside, tuple(a.nb), tuple(a.distribution), a.threads)
+    study(a.output, nside, tuple(a.nb), tuple(a.distribution), a.threads, reuse=a.reuse)
     return 0
