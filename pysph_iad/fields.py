@@ -46,6 +46,9 @@ class Field:
     fill: float = 0.0
     disk_dtype: type | None = None
     doc: str = ""
+    #: for a computed field: the next evaluation starts from its last value (h: the guess of
+    #: the density solve), so a new step keeps it instead of resetting it to ``fill``
+    kept: bool = False
 
     def __post_init__(self) -> None:
         if self.role not in ROLES:
@@ -61,6 +64,11 @@ class Field:
     @property
     def written(self) -> bool:
         return self.role != "scratch"
+
+    @property
+    def computed(self) -> bool:
+        """Whether a force evaluation computes it afresh (a new step resets it to ``fill``)."""
+        return self.role in ("restart", "derived") and not self.kept
 
     def allocate(self, n: int) -> np.ndarray:
         return np.full((n, *self.shape), self.fill, dtype=self.dtype)
@@ -107,7 +115,8 @@ BASE_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
     Field("rho", np.float64, _S, "restart", "Density", "mass / length^3", doc="SPH density"),
     Field("u", np.float64, _S, "evolved", "InternalEnergy", "energy / mass",
           doc="specific internal energy"),
-    Field("h", np.float64, _S, "restart", "SmoothingLength", "length", doc="smoothing length"),
+    Field("h", np.float64, _S, "restart", "SmoothingLength", "length", kept=True,
+          doc="smoothing length"),
     Field("ids", np.int64, _S, "evolved", "ParticleIDs", "", disk_dtype=np.uint64,
           doc="particle identifiers (unsigned on disk, as GADGET and SWIFT store them)"),
     Field("pressure", np.float64, _S, "restart", "Pressure", "mass / (length time^2)", doc="pressure"),

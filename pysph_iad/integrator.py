@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from pysph_iad.errors import RuntimeFailure
+from pysph_iad.fields import field_spec
 from pysph_iad.state import ParticleState
 from pysph_iad.step import ForceReport, Step
 
@@ -32,9 +33,10 @@ def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState
         u_pred=uhalf + (0.5 * dt) * state.dudt,
         time=state.time + dt, step=state.step + 1, forces_valid=False,
     )
-    for name in ("acc", "dudt", "rho", "pressure", "cs", "nneigh", "iad_fallback", "phi"):
-        getattr(new, name)[:] = 0
-    new.omega[:] = 1.0
+    for name in new.field_names:   # what the evaluation computes starts afresh
+        spec = field_spec(name)
+        if spec.computed:
+            getattr(new, name)[:] = spec.fill
     report = step.compute(new, predicted=True)
     if moving:
         new.vel = new.vel + (0.5 * dt) * new.acc
