@@ -37,6 +37,7 @@ from pysph_iad.scenes.base import ExactSolution
 from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
 from pysph_iad.setup.relaxation import relax
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
+from pysph_iad.fields import field_spec
 from pysph_iad.state import ParticleState
 from pysph_iad.setup.stellar_setup import random_sampling, stretched_grid, to_state
 
@@ -75,8 +76,9 @@ def _step_accelerations(step):
         where = tmp.ids - 1
         out = np.empty_like(tmp.acc)
         out[where] = tmp.acc
-        for name in ("h", "rho", "cs", "pressure", "omega", "phi", "nneigh", "iad_fallback"):
-            getattr(st, name)[where] = getattr(tmp, name)
+        for name in tmp.field_names:   # what the evaluation computed (but the rates: returned)
+            if field_spec(name).role in ("restart", "derived") and name not in ("acc", "dudt"):
+                getattr(st, name)[where] = getattr(tmp, name)
         return out
     return acc
 
