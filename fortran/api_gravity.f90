@@ -46,26 +46,26 @@ subroutine gravity_tree_forces(n, pos, mass, h, gconst, theta, use_quadrupole, l
                  phi, nnode, ninter_node, ninter_part, ierr)
 end subroutine gravity_tree_forces
 
-subroutine gravity_kdtree_forces(n, pos, mass, h, gconst, theta, use_quadrupole, ngroup, ngtab, gtab, &
-                                 maxnode, nnode, node_lo, node_hi, node_start, node_end, node_child, &
-                                 acc, phi, ninter_node, ninter_part, ierr)
+subroutine gravity_kdtree_forces(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, &
+                                 gtab, maxnode, nnode, node_start, node_end, node_child, acc, phi, &
+                                 ninter_node, ninter_part, ierr)
   ! The same forces on the neighbour search's k-d tree (build_tree's arrays, nodes 1..nnode
   ! of maxnode), so a hydro step builds one tree: pos, mass, h (and acc, phi) in the tree
   ! order the particles were permuted into after build_tree, at the positions it was built
-  ! for. The multipoles are computed on those nodes in each call (h may have changed since
-  ! the build). ierr = 1: out of memory.
+  ! for. The k-d leaves are split further into sub-leaves of <= leafsize particles and the
+  ! multipoles computed in each call (h may have changed since the build). ierr = 1: out of
+  ! memory.
   use sph_gravity, only: grav_kdtree
   implicit none
-  integer, intent(in) :: n, use_quadrupole, ngroup, ngtab, maxnode, nnode
+  integer, intent(in) :: n, use_quadrupole, leafsize, ngroup, ngtab, maxnode, nnode
   real(8), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
-  real(8), intent(in) :: node_lo(3, maxnode), node_hi(3, maxnode)
   integer, intent(in) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)
   real(8), intent(inout) :: acc(3, n), phi(n)
   integer, intent(out) :: ierr
   integer(8), intent(out) :: ninter_node, ninter_part
-  call grav_kdtree(n, pos, mass, h, gconst, theta, use_quadrupole, ngroup, ngtab, gtab, nnode, &
-                   node_lo(:, 1:nnode), node_hi(:, 1:nnode), node_start(1:nnode), node_end(1:nnode), &
-                   node_child(:, 1:nnode), acc, phi, ninter_node, ninter_part, ierr)
+  call grav_kdtree(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, gtab, nnode, &
+                   node_start(1:nnode), node_end(1:nnode), node_child(:, 1:nnode), acc, phi, &
+                   ninter_node, ninter_part, ierr)
 end subroutine gravity_kdtree_forces
 
 subroutine gravity_direct(n, pos, mass, h, gconst, ngtab, gtab, acc, phi)

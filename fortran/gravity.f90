@@ -62,6 +62,9 @@ module sph_gravity
   ! and of the per-node integers: first and last particle (tree order), first child (0: a
   ! leaf; the children are contiguous), next node of the depth-first walk past this subtree
   integer, parameter :: I_START = 1, I_END = 2, I_FIRST = 3, I_NEXT = 4, NID = 4
+  !> k-d tree walk: r_crit = f_kd rmax/theta (grav_kdtree; 1.4 keeps the force error below the
+  !> octree's at theta = 0.3, 0.5, 0.7, 1.3 did not at 0.5)
+  real(dp), parameter :: f_kd = 1.4_dp
 
   !> One thread's interaction lists of the current group (structures of arrays): multipoles
   !> (com, mass, quadrupole), far particles (Newton only) and near particles (softened).
@@ -70,6 +73,7 @@ module sph_gravity
     real(dp), allocatable :: fx(:), fy(:), fz(:), fm(:)
     real(dp), allocatable :: nx(:, :), nm(:), nh(:)
     integer, allocatable :: nidx(:)
+    logical, allocatable :: soft(:)      ! apply_lists with split_near: near entry softened
   contains
     procedure :: init => work_init
     procedure :: grow_mult => work_grow_mult
@@ -87,7 +91,7 @@ contains
     integer, parameter :: c0 = 1024
     allocate (w%mx(c0), w%my(c0), w%mz(c0), w%mm(c0), w%mq(c0, 6))
     allocate (w%fx(c0), w%fy(c0), w%fz(c0), w%fm(c0))
-    allocate (w%nx(3, c0), w%nm(c0), w%nh(c0), w%nidx(c0))
+    allocate (w%nx(3, c0), w%nm(c0), w%nh(c0), w%nidx(c0), w%soft(c0))
   end subroutine work_init
 
   !> Grow a list to hold at least `need` entries (doubling), keeping its contents.
@@ -128,6 +132,8 @@ contains
     call move_alloc(itmp, w%nidx)
     call grow1(w%nm, c)
     call grow1(w%nh, c)
+    deallocate (w%soft)
+    allocate (w%soft(c))
   end subroutine work_grow_near
 
   subroutine grow1(a, c)
@@ -320,38 +326,50 @@ contains
     end do
     call node_moments(n, xs, ms, hs, theta, nnode, ni(:, 1:nnode), cen(:, 1:nnode), half(1:nnode), nr)
     deallocate (cen, half)
-    call walk_all(n, xs, ms, hs, order, nnode, ni, nr, use_quad /= 0, ngroup, ngtab, gtab, gconst, &
-                  acc, phi, ninter_node, ninter_part)
+    call walk_all(n, xs, ms, hs, order, nnode, ni, nr, use_quad /= 0, ngroup, .false., ngtab, gtab, &
+                  gconst, acc, phi, ninter_node, ninter_part)
   end subroutine grav_tree
 
   !> The same moments and walk on the neighbour search's k-d tree (sph_tree), so that a step
   !> builds one tree: pos, mass, h are in the tree order the Python side has permuted them
   !> into after tree_build (node nd covers particles node_start(nd)..node_end(nd)), and acc,
-  !> phi come back in that order. The k-d nodes become the walk's nodes as they are: first
-  !> child node_child(1, nd), its sibling node_child(2, nd) (= first + 1), and the skip
-  !> pointers follow from the ids (children after parents). Their moments are computed
-  !> bottom-up as for the octree (node_moments); the opening radius uses the node's bounding
-  !> box for the cell, r_crit = s/theta + |com - c| with s its longest side and c its centre.
+  !> phi come back in that order. The k-d nodes become the walk's nodes: first child
+  !> node_child(1, nd), its sibling node_child(2, nd), and the skip pointers follow from the
+  !> ids (children after parents). Three things differ from the octree, each measured on the
+  !> Plummer set of the header (rms |da|/|a| against cost at theta = 0.3, 0.5, 0.7):
+  !> (1) the walk's leaves are the k-d leaves (up to 16 particles, ~10 on average) split
+  !>     further at their median along the widest axis into sub-leaves of <= leafsize, under
+  !>     a local permutation (a leaf that has to be opened then costs a few direct pairs, not
+  !>     ten); the groups stay the step's k-d nodes of <= ngroup particles;
+  !> (2) the opening radius is r_crit = f_kd rmax/theta with rmax the largest distance from
+  !>     the com to a corner of the node's tight box (it contains the com offset of Barnes
+  !>     1994; a tight box has no cell side, and s/theta + |com - c| with s its longest side
+  !>     was less accurate than the octree at each theta);
+  !> (3) the targets split the group's near list pair by pair (apply_lists, split_near):
+  !>     entries beyond both softening ranges of the target take the vectorised Newton loop
+  !>     and only the others the softened law (the k-d groups are twice the octree's, so most
+  !>     of their near list is out of any one target's softening range).
   !> ierr = 1: out of memory.
-  subroutine grav_kdtree(n, pos, mass, h, gconst, theta, use_quad, ngroup, ngtab, gtab, nnode, &
-                         node_lo, node_hi, node_start, node_end, node_child, acc, phi, ninter_node, &
-                         ninter_part, ierr)
-    integer, intent(in) :: n, use_quad, ngroup, ngtab, nnode
+  subroutine grav_kdtree(n, pos, mass, h, gconst, theta, use_quad, leafsize, ngroup, ngtab, gtab, nnode, &
+                         node_start, node_end, node_child, acc, phi, ninter_node, ninter_part, ierr)
+    integer, intent(in) :: n, use_quad, leafsize, ngroup, ngtab, nnode
     real(dp), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
-    real(dp), intent(in) :: node_lo(3, nnode), node_hi(3, nnode)
     integer, intent(in) :: node_start(nnode), node_end(nnode), node_child(2, nnode)
     real(dp), intent(out) :: acc(3, n), phi(n)
     integer, intent(out) :: ierr
     integer(8), intent(out) :: ninter_node, ninter_part
-    integer, allocatable :: order(:), ni(:, :)
-    real(dp), allocatable :: nr(:, :), cen(:, :), half(:)
-    integer :: i, nd, c
+    integer, allocatable :: order(:), ni(:, :), stack(:)
+    real(dp), allocatable :: nr(:, :), cen(:, :), half(:), xs(:, :), ms(:), hs(:)
+    integer :: i, j, t, nd, c, cap, mnode, s, e, mid, axis, top
+    real(dp) :: lo(3), hi(3), key, ext(3)
 
     ierr = 0
     ninter_node = 0
     ninter_part = 0
     if (n <= 0) return
-    allocate (order(n), ni(NID, nnode), nr(NRD, nnode), cen(3, nnode), half(nnode), stat=ierr)
+    ! each split of a sub-leaf adds two nodes and needs >= 2 particles: <= 2 n extra nodes
+    cap = nnode + 2*n
+    allocate (order(n), ni(NID, cap), stack(cap), stat=ierr)
     if (ierr /= 0) then
       ierr = 1
       return
@@ -370,23 +388,93 @@ contains
         ni(I_NEXT, c) = node_child(2, nd)
         ni(I_NEXT, node_child(2, nd)) = ni(I_NEXT, nd)
       end if
-      cen(:, nd) = 0.5_dp*(node_lo(:, nd) + node_hi(:, nd))
-      half(nd) = 0.5_dp*maxval(node_hi(:, nd) - node_lo(:, nd))
     end do
-    call node_moments(n, pos, mass, h, theta, nnode, ni, cen, half, nr)
+    ! sub-leaves: split each leaf of more than leafsize particles at its median along its
+    ! widest axis (an insertion sort of its short range of `order`), the children appended
+    ! after all existing ids so that parents still precede their children
+    mnode = nnode
+    top = 0
+    do nd = 1, nnode
+      if (ni(I_FIRST, nd) == 0) then
+        top = top + 1
+        stack(top) = nd
+      end if
+    end do
+    do while (top > 0)
+      nd = stack(top)
+      top = top - 1
+      s = ni(I_START, nd)
+      e = ni(I_END, nd)
+      if (e - s + 1 <= max(leafsize, 1)) cycle
+      lo = pos(:, order(s))
+      hi = lo
+      do i = s + 1, e
+        lo = min(lo, pos(:, order(i)))
+        hi = max(hi, pos(:, order(i)))
+      end do
+      axis = maxloc(hi - lo, dim=1)
+      if (hi(axis) <= lo(axis)) cycle        ! coincident particles: cannot split
+      do i = s + 1, e
+        t = order(i)
+        key = pos(axis, t)
+        j = i - 1
+        do while (j >= s)
+          if (pos(axis, order(j)) <= key) exit
+          order(j + 1) = order(j)
+          j = j - 1
+        end do
+        order(j + 1) = t
+      end do
+      mid = (s + e)/2
+      ni(:, mnode + 1) = [s, mid, 0, mnode + 2]
+      ni(:, mnode + 2) = [mid + 1, e, 0, ni(I_NEXT, nd)]
+      ni(I_FIRST, nd) = mnode + 1
+      stack(top + 1) = mnode + 1
+      stack(top + 2) = mnode + 2
+      top = top + 2
+      mnode = mnode + 2
+    end do
+    deallocate (stack)
+    allocate (xs(3, n), ms(n), hs(n), nr(NRD, mnode), cen(3, mnode), half(mnode), stat=ierr)
+    if (ierr /= 0) then
+      ierr = 1
+      return
+    end if
+    do i = 1, n
+      xs(:, i) = pos(:, order(i))
+      ms(i) = mass(order(i))
+      hs(i) = h(order(i))
+    end do
+    do nd = 1, mnode
+      lo = xs(:, ni(I_START, nd))
+      hi = lo
+      do i = ni(I_START, nd) + 1, ni(I_END, nd)
+        lo = min(lo, xs(:, i))
+        hi = max(hi, xs(:, i))
+      end do
+      cen(:, nd) = 0.5_dp*(lo + hi)          ! only the com of a massless node
+      half(nd) = 0.0_dp
+    end do
+    call node_moments(n, xs, ms, hs, theta, mnode, ni(:, 1:mnode), cen, half, nr)
     deallocate (cen, half)
-    call walk_all(n, pos, mass, h, order, nnode, ni, nr, use_quad /= 0, ngroup, ngtab, gtab, gconst, &
-                  acc, phi, ninter_node, ninter_part)
+    if (theta > 0.0_dp) then
+      do nd = 1, mnode
+        ext = max(nr(R_COM:R_COM + 2, nd) - nr(R_LO:R_LO + 2, nd), nr(R_HI:R_HI + 2, nd) - nr(R_COM:R_COM + 2, nd))
+        nr(R_RC2, nd) = (f_kd/theta)**2*(ext(1)*ext(1) + ext(2)*ext(2) + ext(3)*ext(3))
+      end do
+    end if
+    call walk_all(n, xs, ms, hs, order, mnode, ni(:, 1:mnode), nr, use_quad /= 0, ngroup, .true., ngtab, &
+                  gtab, gconst, acc, phi, ninter_node, ninter_part)
   end subroutine grav_kdtree
 
   !> Accelerations and potentials of all targets (tree-order arrays xs, ms, hs; order maps
   !> them back to the caller's order) from the nodes ni, nr: grouped walk (ngroup > 0) or
-  !> one walk per particle.
-  subroutine walk_all(n, xs, ms, hs, order, nnode, ni, nr, quad, ngroup, ngtab, gtab, gconst, acc, phi, &
-                      ninter_node, ninter_part)
+  !> one walk per particle. split_near: see apply_lists (the octree passes .false.).
+  subroutine walk_all(n, xs, ms, hs, order, nnode, ni, nr, quad, ngroup, split_near, ngtab, gtab, gconst, &
+                      acc, phi, ninter_node, ninter_part)
     integer, intent(in) :: n, nnode, ngroup, ngtab, order(n), ni(NID, nnode)
     real(dp), intent(in) :: xs(3, n), ms(n), hs(n), nr(NRD, nnode), gtab(6, ngtab), gconst
-    logical, intent(in) :: quad
+    logical, intent(in) :: quad, split_near
     real(dp), intent(inout) :: acc(3, n), phi(n)
     integer(8), intent(inout) :: ninter_node, ninter_part
     integer, allocatable :: groups(:)
@@ -422,15 +510,15 @@ contains
       end if
     end do
     !$omp parallel default(none) private(k, g, i, ax, ph, np, lists, nm, nfar, nnear) &
-    !$omp shared(ng, groups, n, xs, ms, hs, nnode, ni, nr, quad, ngtab, gtab, gconst, acc, phi, order) &
-    !$omp reduction(+: ninter_node, ninter_part)
+    !$omp shared(ng, groups, n, xs, ms, hs, nnode, ni, nr, quad, split_near, ngtab, gtab, gconst, acc, phi, &
+    !$omp        order) reduction(+: ninter_node, ninter_part)
     call lists%init()
     !$omp do schedule(dynamic, 1)
     do k = 1, ng
       g = groups(k)
       call group_lists(g, n, xs, ms, hs, nnode, ni, nr, lists, nm, nfar, nnear)
       do i = ni(I_START, g), ni(I_END, g)
-        call apply_lists(i, n, xs, hs, quad, ngtab, gtab, lists, nm, nfar, nnear, ax, ph, np)
+        call apply_lists(i, n, xs, hs, quad, split_near, ngtab, gtab, lists, nm, nfar, nnear, ax, ph, np)
         acc(:, order(i)) = gconst*ax      ! order is a permutation: no two threads write alike
         phi(order(i)) = gconst*ph
         ninter_node = ninter_node + nm
@@ -795,17 +883,20 @@ contains
   end subroutine group_lists
 
   !> Acceleration and potential (per G) of tree-order target i from its group's lists:
-  !> multipoles, then far particles (Newton), then near ones (softened law, b /= i).
-  subroutine apply_lists(i, n, xs, hs, quad, ngtab, gtab, w, nm, nfar, nnear, ax, ph, np)
+  !> multipoles, then far particles (Newton), then near ones (softened law, b /= i). With
+  !> split_near the near entries beyond both softening ranges of target i (r >= 2 h_i and
+  !> r >= 2 h_b) join the vectorised Newton loop and only the others take the softened law
+  !> (the same pair law as pair_law's Newton branch, summed in another order).
+  subroutine apply_lists(i, n, xs, hs, quad, split_near, ngtab, gtab, w, nm, nfar, nnear, ax, ph, np)
     integer, intent(in) :: i, n, ngtab, nm, nfar, nnear
     real(dp), intent(in) :: xs(3, n), hs(n), gtab(6, ngtab)
-    logical, intent(in) :: quad
-    type(group_work), intent(in) :: w
+    logical, intent(in) :: quad, split_near
+    type(group_work), intent(inout) :: w
     real(dp), intent(out) :: ax(3), ph
     integer, intent(out) :: np
     integer :: k
     real(dp) :: x, y, z, ha, dx, dy, dz, r2, rinv2, rinv, rinv3, rinv5, qx, qy, qz, rqr, ax1, ax2, ax3, p
-    real(dp) :: d(3), g, pot
+    real(dp) :: d(3), g, pot, ha2
     x = xs(1, i)
     y = xs(2, i)
     z = xs(3, i)
@@ -864,6 +955,43 @@ contains
       ax3 = ax3 - w%fm(k)*rinv3*dz
       p = p - w%fm(k)*rinv
     end do
+    if (split_near) then
+      ! the near entries beyond both softening ranges of this target (Newton), vectorised;
+      ! the others below with the softened law
+      ha2 = 4.0_dp*ha*ha
+      !$omp simd reduction(+: ax1, ax2, ax3, p) private(dx, dy, dz, r2, rinv, rinv3)
+      do k = 1, nnear
+        dx = x - w%nx(1, k)
+        dy = y - w%nx(2, k)
+        dz = z - w%nx(3, k)
+        r2 = dx*dx + dy*dy + dz*dz
+        w%soft(k) = r2 < max(ha2, 4.0_dp*w%nh(k)*w%nh(k))
+        if (.not. w%soft(k)) then
+          rinv = 1.0_dp/sqrt(r2)
+          rinv3 = rinv*rinv*rinv
+          ax1 = ax1 - w%nm(k)*rinv3*dx
+          ax2 = ax2 - w%nm(k)*rinv3*dy
+          ax3 = ax3 - w%nm(k)*rinv3*dz
+          p = p - w%nm(k)*rinv
+        end if
+      end do
+      ax = [ax1, ax2, ax3]
+      ph = p
+      np = nfar + nnear
+      do k = 1, nnear
+        if (.not. w%soft(k)) cycle
+        d = [x, y, z] - w%nx(:, k)
+        r2 = d(1)*d(1) + d(2)*d(2) + d(3)*d(3)
+        if (w%nidx(k) == i) then
+          np = np - 1
+          cycle
+        end if
+        call pair_law(r2, ha, w%nh(k), ngtab, gtab, g, pot)
+        ax = ax - w%nm(k)*g*d
+        ph = ph + w%nm(k)*pot
+      end do
+      return
+    end if
     ax = [ax1, ax2, ax3]
     ph = p
     np = nfar

@@ -113,9 +113,9 @@ class Gravity:
         if pos.shape[0] == 0:
             return self._result(mass, acc, phi)
         nmult, ndir, ierr = _core.gravity_kdtree_forces(
-            pos.T, mass, hh, self.G, self.theta, int(self.quadrupole), self.groupsize, self.table,
-            int(search.nnode), search.node_lo, search.node_hi, search.node_start, search.node_end,
-            search.node_child, acc.T, phi)
+            pos.T, mass, hh, self.G, self.theta, int(self.quadrupole), self.leafsize, self.groupsize,
+            self.table, int(search.nnode), search.node_start, search.node_end, search.node_child, acc.T,
+            phi)
         if ierr:
             raise RuntimeFailure("gravity on the k-d tree: out of memory")
         return self._result(mass, acc, phi, nnode=int(search.nnode), n_multipole=int(nmult),
