@@ -39,14 +39,30 @@
 ! of rho(h) = m (eta/h)^3 (3 neighbours), and E jumps with them: a property of the h solve.
 ! Not periodic: no Ewald sums (a self-gravitating scene must use an open box).
 ! The same moments and walk also run on the neighbour search's k-d tree (grav_kdtree), so
-! that a hydro step need not build a second tree. Measured (Plummer, N = 2e4, sinc n = 5,
-! nb = 100, theta = 0.5, quadrupoles, groups of 16, 2 threads on a shared host): equal
-! accuracy (rms |da|/|a| 2.65e-4 against the octree's 2.69e-4, both vs direct summation) but
-! 2.6x the interactions (5077 direct + 562 multipole per particle against 1104 + 1063) and
-! 1.7x the time (270 ms against 158; the octree build it saves is a few ms of that), so the
-! octree stays the default (HydroParams.grav_shared_tree). The direct sums dominate: the
-! k-d nodes (median splits, leaves of up to 16) fail the softening-range test far more often;
-! why exactly is not yet measured.
+! that a hydro step need not build a second tree. Walked as the octree is (k-d leaves of up to
+! 16, ~10 on average, as groups and leaves; r_crit = s/theta + |com - c| with s the tight box's
+! longest side), it cost 1.7x the octree on a Plummer sphere (N = 2e4, sinc n = 5, nb = 100,
+! theta = 0.5, quadrupoles, 2 threads): 5077 direct + 562 multipole interactions per particle
+! against 1104 + 1063, at equal rms |da|/|a| (2.65e-4 against 2.69e-4). Instrumented, the
+! cause is granularity, not a wrong test: the group walk sends whole leaves to the direct
+! lists, and the k-d leaves hold ~10 particles against the octree's ~2.7 (its groups: 9.8
+! against 5.1), so a group's near region (its box grown by 2 h_max, plus the leaves touching
+! it) held 3936 particles per target against 808; the opening and softening tests themselves
+! are the same code for both trees, and h_max per node is the SPH h (no search slack). The
+! walk of a binary tree also tests ~3x the nodes per group (5222 against 1640). The fix (see
+! grav_kdtree): sub-leaves of <= leafsize (8) under the k-d leaves, r_crit = 1.4 rmax/theta
+! (rmax: com to the farthest corner of the tight box), and near lists split per target so
+! that pairs outside both softening ranges take the vectorised Newton loop. Measured after
+! (same set, interleaved medians of 5-15 evaluations on a shared 2-core host, +-10%):
+!   theta  octree rms / ms        k-d rms / ms        (k-d interactions per particle)
+!   0.3    4.76e-5 / 264          4.51e-5 / 253       (4958 direct + 1374 multipole)
+!   0.5    2.69e-4 / 188-191      2.38e-4 / 190-200   (3025 + 1009)
+!   0.7    7.65e-4 / 151-158      5.73e-4 / 167-174   (2818 + 812)
+! and on the 2e4-particle n = 3/2 polytrope (the step's own state, unrelaxed), where the k-d
+! path wins at every theta: 0.3: 5.94e-5 / 246 ms (octree) against 5.74e-5 / 185 (k-d), 0.5:
+! 3.90e-4 / 167 against 2.73e-4 / 140, 0.7: 1.14e-3 / 136 against 7.08e-4 / 110. On the
+! Plummer set the k-d path is still ~10% slower at theta = 0.7 (its envelope of large h makes
+! the near lists of the k-d groups long), so the octree stays the default (&gravity tree).
 module sph_gravity
   use sph_kinds, only: dp, pi
   use sph_kernels, only: kernel_shape, kernel_lookup, simpson_weight

@@ -144,8 +144,9 @@ class GravityConfig:
                              "makes the h-adaptive softening conservative.")
     tree: str = param("octree", choices=("octree", "shared"),
                       doc="Which tree the gravity walk uses: 'octree' (built for gravity each "
-                      "step) or 'shared' (the step's neighbour k-d tree, no second build; as "
-                      "accurate at equal theta, but 1.7x slower to walk today: see the README).")
+                      "step) or 'shared' (the step's neighbour k-d tree, no second build; more "
+                      "accurate at equal theta, faster on the 2e4 polytrope, ~10% slower on a "
+                      "Plummer sphere at theta = 0.7: see fortran/gravity.f90's header).")
 
 
 @dataclass(frozen=True, kw_only=True)
