@@ -397,3 +397,25 @@ def test_cold_collapse_energy_decides_the_softening(grav, kernel, capsys) -> Non
     assert out["adaptive", 60][0] > 20 * corr[0]
     assert all(v[2] < 1e-12 for (m, _), v in out.items() if m != "tree+correction")  # round-off
     assert out["tree+correction", 60][0] < 1e-3 and out["tree+correction", 60][2] < 1e-4
+
+
+@pytest.mark.parametrize("name", ["uniform", "plummer", "clustered"])
+def test_the_step_tree_serves_gravity_as_well_as_the_octree(name, kernel) -> None:
+    """Gravity walked on the neighbour search's k-d tree (&gravity tree = 'shared': no second
+    tree) against the octree, both against direct summation (quadrupoles, groups of 16, the
+    4000-particle sets above). Measured rms relative force error, k-d / octree, at theta 0.3,
+    0.5, 0.7: uniform 0.80, 1.01, 1.01; Plummer 0.35, 0.48, 0.54; clustered 0.35, 0.47, 0.56
+    (at theta 0.9 the uniform sphere's k-d error is 1.5x the octree's: outside the range the
+    walk was tuned for, so not asserted). Potential energy within 4.7e-5 of direct summation
+    (octree: 8.8e-5). Bounds: 1.1x the octree's rms, 1e-4 in E_pot."""
+    pos = particle_set(name)
+    st, s = sph_state(pos, kernel)          # the k-d tree built and the state in its order
+    ref = Gravity(kernel, G=1.0).direct(st.pos, st.mass, st.h)
+    for th in (0.3, 0.5, 0.7):
+        g = Gravity(kernel, G=1.0, theta=th)
+        oct_, kd = g.tree(st.pos, st.mass, st.h), g.kdtree(st.pos, st.mass, st.h, s)
+        e_oct = np.sqrt(np.mean(rel_err(oct_.acc, ref.acc) ** 2))
+        e_kd = np.sqrt(np.mean(rel_err(kd.acc, ref.acc) ** 2))
+        assert e_kd < 1.1 * e_oct, (name, th, e_kd, e_oct)
+        assert abs(kd.epot / ref.epot - 1.0) < 1e-4, (name, th)
+        assert kd.n_multipole > 0               # a tree walk, not a direct sum in disguise

@@ -25,10 +25,11 @@ def cold_sphere(nside: int = 14, u0: float = 0.05) -> ParticleState:
                          h=np.full(n, eta_from_nb(60, 3) * spacing), ids=np.arange(1, n + 1))
 
 
-@pytest.mark.parametrize("scheme,tree", [("std", "octree"), ("iad0", "octree"), ("iad0", "shared")])
+@pytest.mark.parametrize("scheme,tree", [("std", "octree"), ("std", "shared"), ("iad0", "octree"),
+                                         ("iad0", "shared")])
 def test_collapsing_sphere_conserves_energy_with_gravity(scheme: str, tree: str) -> None:
-    """Measured |dE|/|E_pot0| after 40 steps: std 3.4e-4 (octree) / 3.2e-4 (shared k-d tree),
-    iad0 3.1e-4 / 2.1e-4."""
+    """Measured |dE|/|E_pot0| after 40 steps: std 3.4e-4 (octree) / 3.8e-4 (the step's k-d
+    tree), iad0 3.1e-4 / 2.7e-4; the bound below is 2e-3."""
     state = cold_sphere()
     s = solver(3, scheme=scheme, periodic=False, nb=60, domain={"box_lo": [-3.0] * 3, "box_hi": [3.0] * 3},
                gravity={"enabled": True, "gconst": 1.0, "tree": tree}, timestep={"courant": 0.2})
