@@ -44,9 +44,15 @@ except ImportError:
     compute = lambda s, st: s.compute(st)[0]
 import importlib
 root = sys.argv[4]
-if case == "star2e4":
-    cfg = load_config(root + "/inputs/polytrope_n1.5.nml", {"polytrope": {"particles": 20000,
-                      "relax": "none"}, "output": {"plots": False}})
+if case.startswith("star2e4"):
+    over = {"polytrope": {"particles": 20000, "relax": "none"}, "output": {"plots": False}}
+    if case == "star2e4_shared":      # one tree for neighbours and gravity, where the key exists
+        try:
+            cfg = load_config(root + "/inputs/polytrope_n1.5.nml", {**over, "gravity": {"tree": "shared"}})
+        except Exception:             # a checkout before &gravity tree: its octree
+            cfg = load_config(root + "/inputs/polytrope_n1.5.nml", over)
+    else:
+        cfg = load_config(root + "/inputs/polytrope_n1.5.nml", over)
 else:
     cfg = load_config(root + "/inputs/sedov.nml", {"sedov": {"nside": 64}, "output": {"plots": False}})
 nthr = set_threads(threads)
@@ -78,7 +84,9 @@ def measure(python: Path, root: Path, case: str, repeat: int, threads: int) -> d
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--baseline", type=Path, required=True, help="checkout with its own .venv")
-    p.add_argument("--cases", default="star2e4,sedov64")
+    p.add_argument("--cases", default="star2e4,star2e4_shared,sedov64",
+                   help="star2e4 (shipped &gravity), star2e4_shared (this checkout with &gravity "
+                   "tree = 'shared' where it has the key), sedov64")
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--threads", type=int, default=2)
