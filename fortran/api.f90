@@ -260,3 +260,21 @@ subroutine conduction_timestep(n, rho, h, c_v, kappa, c_cond, dt_part, dt_min, i
   integer, intent(out) :: imin, limited
   call conduction_dt_limit(n, rho, h, c_v, kappa, c_cond, dt_part, dt_min, imin, limited)
 end subroutine conduction_timestep
+
+subroutine field_gradient(n, ndim, nf, pos, mass, rho, h, f, cij, noff, nnb, nl, nlist, boxsize, &
+                          periodic, ntab, tab, scheme, grad)
+  ! The SPH gradient of nf field components (sph_interpolate; eqs. 5-7 / 15):
+  ! grad(i, k, a) = sum_b m_b/rho_b (f(k, b) - f(k, a)) G_i(a, b), G = grad_a W_ab(h_a) (std)
+  ! or c_a (x_b - x_a) W_ab(h_a) (the IAD0 schemes; cij from iad_coefficients). The lists
+  ! and cij as for forces.
+  use sph_interpolate, only: gradient_of_field => field_gradient
+  implicit none
+  integer, intent(in) :: n, ndim, nf, nl, ntab, scheme, periodic(3)
+  integer(8), intent(in) :: noff(n + 1)
+  integer, intent(in) :: nnb(n), nlist(nl)
+  real(8), intent(in) :: pos(3, n), mass(n), rho(n), h(n), f(nf, n), cij(6, n)
+  real(8), intent(in) :: boxsize(3), tab(4, ntab)
+  real(8), intent(inout) :: grad(3, nf, n)
+  call gradient_of_field(n, ndim, nf, pos, mass, rho, h, f, cij, noff, nnb, nlist, nl, boxsize, &
+                         periodic, ntab, tab, scheme, grad)
+end subroutine field_gradient

@@ -10,6 +10,7 @@ fortran_modules = files(
   'forces.f90',
   'conduction.f90',
   'gravity.f90',
+  'interpolate.f90',
 )
 # gradient.f90, min_image.f90 and filter_pair.f90 are not compiled alone: the modules that
 # run them once per pair include them, so that they inline (their headers say which)
