@@ -29,14 +29,14 @@ c_flags = ['-I' + incdir_numpy, '-I' + incdir_f2py,
 subdir('fortran')
 
 core_source = custom_target('_coremodule',
-  input: [api_source, gravity_api_source],
+  input: [api_source, gravity_api_source, render_api_source],
   output: ['_coremodule.c', '_core-f2pywrappers.f'],
   command: [py, '-m', 'numpy.f2py', '@INPUT@', '-m', '_core', '--lower',
             '--build-dir', '@OUTDIR@'],
 )
 
 py.extension_module('_core',
-  [core_source, fortran_modules, api_source, gravity_api_source, incdir_f2py / 'fortranobject.c'],
+  [core_source, fortran_modules, api_source, gravity_api_source, render_api_source, incdir_f2py / 'fortranobject.c'],
   c_args: c_flags,
   dependencies: [py_dep, omp],
   install: true,

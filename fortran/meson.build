@@ -1,4 +1,4 @@
-# The physics modules, in dependency order; api.f90 and api_gravity.f90 are the only files f2py scans.
+# The physics modules, in dependency order; api.f90, api_gravity.f90 and api_render.f90 are the only files f2py scans.
 fortran_modules = files(
   'kinds.f90',
   'kernels.f90',
@@ -10,8 +10,10 @@ fortran_modules = files(
   'forces.f90',
   'conduction.f90',
   'gravity.f90',
+  'render.f90',
 )
 # gradient.f90, min_image.f90 and filter_pair.f90 are not compiled alone: the modules that
 # run them once per pair include them, so that they inline (their headers say which)
 api_source = files('api.f90')
 gravity_api_source = files('api_gravity.f90')   # scanned by f2py too
+render_api_source = files('api_render.f90')     # scanned by f2py too
