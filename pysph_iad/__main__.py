@@ -52,15 +52,22 @@ def _list_shipped() -> None:
 
 def _plot(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="python -m pysph_iad plot",
-                                description="Density slice and radial profiles of a snapshot (PNG), "
-                                "with the exact solution of its scene when it has one.")
+                                description="The scene's kernel-rendered slices / projections and the "
+                                "radial profiles of a snapshot (PNG), with the exact solution of "
+                                "its scene when it has one.")
     p.add_argument("snapshot", type=Path)
     p.add_argument("--output", type=Path, default=None, metavar="DIR")
+    p.add_argument("--npix", type=int, default=None, metavar="N", help="pixels across (default 512)")
     a = p.parse_args(argv)
     from pysph_iad.plots import plot_snapshot
-    for png in plot_snapshot(a.snapshot, a.output):
+    for png in plot_snapshot(a.snapshot, a.output, npix=a.npix):
         print(png)
     return 0
+
+
+def _frames(argv: list[str]) -> int:
+    from pysph_iad.pictures import frames_main
+    return frames_main(argv)
 
 
 def _list(argv: list[str]) -> int:
@@ -78,7 +85,8 @@ def _keys(argv: list[str]) -> int:
 #: the studies (registered by pysph_iad.studies)
 COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "list": (_list, "(the shipped namelists, with their first comment line)"),
-    "plot": (_plot, "SNAPSHOT [--output DIR]"),
+    "plot": (_plot, "SNAPSHOT [--output DIR] [--npix N]"),
+    "frames": (_frames, "RUN_DIR [--output DIR] [--npix N] [--fps F] [--no-movie]"),
     "keys": (_keys, "(every namelist key, as a markdown table)"),
     **{name: (lambda argv, name=name: study_command(name)(argv), usage)
        for name, (_, usage) in STUDY_COMMANDS.items()},

@@ -1,5 +1,5 @@
-"""Figures of snapshots (density slice, radial profiles with the scene's exact solution) and of
-the diagnostics time series. Nothing here knows a scene: the overlay is what the snapshot's
+"""Figures of snapshots (the scene's kernel-rendered pictures, radial profiles with the scene's
+exact solution) and of the diagnostics time series. Nothing here knows a scene: the overlay is what the snapshot's
 scene returns from ``exact(cfg, t)`` (:class:`pysph_iad.scenes.base.ExactSolution`).
 
 Figures are built with :class:`matplotlib.figure.Figure` and saved through the Agg renderer: no
@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
@@ -110,50 +109,6 @@ def _title(snapshot: Path, meta: SnapshotMeta) -> str:
     return f"{snapshot.name}: t = {meta.time:.4g} (step {meta.step}), scheme {scheme}"
 
 
-def _slice_figure(state: ParticleState, meta: SnapshotMeta, title: str) -> Figure:
-    lo, hi = np.array(meta.box_lo), np.array(meta.box_hi)
-    pos, rho = state.pos, state.rho
-    if meta.ndim == 3:
-        zc = 0.5 * (lo[2] + hi[2])
-        half = float(np.mean(state.h)) if state.n else 0.0
-        sel = np.abs(pos[:, 2] - zc) < half
-        if not np.any(sel) and state.n:  # slab thinner than the lattice: take the nearest layer
-            dz = np.abs(pos[:, 2] - zc)
-            sel = dz <= dz.min() * (1 + 1e-12)
-        what = f"slab |z - {zc:.3g}| < mean h = {half:.3g} ({int(sel.sum())} particles)"
-    else:
-        sel = np.ones(state.n, dtype=bool)
-        what = f"all {state.n} particles"
-    x, y, r = pos[sel, 0], pos[sel, 1], rho[sel]
-    # one cell per mean particle spacing: on a lattice every cell gets particles
-    width = (hi - lo)[:meta.ndim]
-    spacing = (float(np.prod(width)) / max(state.n, 1)) ** (1.0 / meta.ndim)
-    nb = [int(np.clip(round(width[k] / spacing), 8, 256)) for k in (0, 1)]
-    rng = [[lo[0], hi[0]], [lo[1], hi[1]]]
-    counts, xe, ye = np.histogram2d(x, y, bins=nb, range=rng)
-    sums, _, _ = np.histogram2d(x, y, bins=nb, range=rng, weights=r)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(counts > 0, sums / counts, np.nan)
-    good = np.isfinite(mean) & (mean > 0)
-    fig = Figure(figsize=(6.4, 5.6), layout="constrained")
-    ax = fig.add_subplot()
-    if np.any(good):
-        vmin, vmax = float(mean[good].min()), float(mean[good].max())
-        norm = LogNorm(vmin, vmax if vmax > vmin else vmin * 1.0001)
-        label = "density (mean per cell, log scale)"
-    else:  # no positive density at all: linear scale, so the map still draws
-        norm, label = Normalize(), "density (mean per cell)"
-    img = ax.pcolormesh(xe, ye, np.ma.masked_invalid(mean).T, norm=norm, cmap="viridis",
-                        shading="flat")
-    ax.set_facecolor("0.85")  # empty cells
-    fig.colorbar(img, ax=ax, label=label)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_title(f"{title}\n{what}", fontsize=9)
-    return fig
-
-
 def _profiles_figure(state: ParticleState, meta: SnapshotMeta, title: str,
                      exact: ExactSolution | None) -> Figure:
     nd = meta.ndim
@@ -195,13 +150,15 @@ def _profiles_figure(state: ParticleState, meta: SnapshotMeta, title: str,
 
 
 def plot_snapshot(snapshot: Path, out_dir: Path | None = None,
-                  exact: str | None = "auto") -> list[Path]:
-    """Density slice and radial profiles of one snapshot.
+                  exact: str | None = "auto", npix: int | None = None) -> list[Path]:
+    """The scene's pictures and the radial profiles of one snapshot.
 
-    Writes ``<stem>_slice.png`` (mean density binned on a grid, from a slab one mean smoothing
-    length either side of the mid-plane z in 3D, from all particles in 2D) and
-    ``<stem>_profiles.png`` (density, radial velocity, pressure and specific internal energy
-    against the distance from the box centre: particles plus binned means).
+    Writes ``<stem>_<picture>.png`` for each picture of the snapshot's scene
+    (``Scene.pictures``: kernel-interpolated slices and projections, :mod:`pysph_iad.pictures`;
+    by default ``_slice`` (the density through the box centre) and, in 3D, ``_projection``
+    (the column density)), then ``<stem>_profiles.png`` (density, radial velocity, pressure
+    and specific internal energy against the distance from the box centre: particles plus
+    binned means).
 
     Args:
         snapshot: the HDF5 snapshot.
@@ -210,6 +167,7 @@ def plot_snapshot(snapshot: Path, out_dir: Path | None = None,
             t)``, from the namelist the snapshot holds) when it has one; a scene's name
             (e.g. "sedov"): the same, but raise ValueError if the snapshot is not of that
             scene or the solution cannot be had; None: no overlay.
+        npix: pixels across the pictures (default: each picture's, 512).
 
     Returns:
         The paths written.
@@ -220,7 +178,10 @@ def plot_snapshot(snapshot: Path, out_dir: Path | None = None,
     out.mkdir(parents=True, exist_ok=True)
     solution = _exact_solution(meta, exact)
     title = _title(snapshot, meta)
-    return [_save(_slice_figure(state, meta, title), out / f"{snapshot.stem}_slice.png"),
+    from pysph_iad.pictures import draw_snapshot
+    pic_title = f"{snapshot.name} (step {meta.step}, scheme {meta.meta.get('Scheme', '?')})"
+    pictures = draw_snapshot(snapshot, out, pic_title, npix)
+    return [*pictures,
             _save(_profiles_figure(state, meta, title, solution), out / f"{snapshot.stem}_profiles.png")]
 
 
@@ -309,7 +270,7 @@ def plot_diagnostics(csv_path: Path, out_png: Path | None = None) -> Path:
 
 def plot_run(outdir: Path, cfg: Any, state: ParticleState | None = None) -> list[Path]:
     """End-of-run figures: the diagnostics of ``<outdir>/diagnostics.csv`` (if it has rows) and
-    the slice and profiles of the newest snapshot ``<outdir>/<cfg.output.prefix>_NNNN.hdf5``.
+    the pictures and profiles of the newest snapshot ``<outdir>/<cfg.output.prefix>_NNNN.hdf5``.
     ``state`` is accepted for the driver's convenience; the figures are made from the files, so
     they show exactly what was written. Returns the paths written."""
     outdir = Path(outdir)

@@ -20,6 +20,9 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
                                               (``RunResult.report``)
 ``exact(cfg, t) -> ExactSolution | None``     ``plot`` and ``compare``: the curves to overlay
 ``figures(cfg, state, outdir) -> [Path]``     the driver, at the end, with ``&output plots``
+``pictures(cfg, state, meta) -> [Picture]``   ``plot`` and ``frames``: the kernel-rendered
+                                              slices / projections to draw (default: the
+                                              density slice, and in 3D the column density)
 ``metrics``, ``profile``                      ``compare``: table columns, the quantity drawn
 ============================================  ==================================================
 
@@ -87,6 +90,51 @@ class ExactSolution:
 
 
 @dataclass(frozen=True)
+class Picture:
+    """One kernel-rendered picture ``plot`` and ``frames`` draw (:mod:`pysph_iad.render`),
+    written as ``<snapshot stem>_<name>.png``.
+
+    ``field``: a particle field's attribute name ("rho" renders the density itself, weights
+    m_b), or a callable ``state -> values per particle`` (e.g. a star-of-origin indicator with
+    ``normalise``: the mass fraction from one star). ``kind``: "slice" (through ``plane`` at
+    ``centre``) or "projection" (the line-of-sight integral, 3D). ``centre`` None: the box
+    centre; ``width`` None: the box (an open box: the particles' extent). ``scale`` converts
+    the rendered value (code units) to ``units``; ``log`` None: log scaling when the picture
+    spans more than two decades. ``time_unit`` = (name, code time per that unit), e.g.
+    ("yr", 3.15576e7) for cgs runs; ``circles`` = ((label, radius), ...) about the centre
+    (an exact shock radius, a model radius). ``vmin``/``vmax``: fixed colour limits (in
+    ``units``)."""
+
+    name: str
+    label: str = "density"
+    field: "str | Callable[[ParticleState], np.ndarray]" = "rho"
+    kind: str = "slice"
+    plane: str = "xy"
+    centre: tuple[float, float, float] | None = None
+    width: float | None = None
+    npix: int = 512
+    units: str = "code units"
+    scale: float = 1.0
+    log: bool | None = None
+    normalise: bool = False
+    cmap: str = "viridis"
+    vmin: float | None = None
+    vmax: float | None = None
+    length_unit: tuple[str, float] = ("", 1.0)
+    time_unit: tuple[str, float] = ("", 1.0)
+    circles: tuple[tuple[str, float], ...] = ()
+
+
+def default_pictures(ndim: int) -> list[Picture]:
+    """What a scene without ``pictures`` gets: the density slice through the box centre and,
+    in 3D, the column density."""
+    out = [Picture("slice", "density")]
+    if ndim == 3:
+        out.append(Picture("projection", "column density", kind="projection"))
+    return out
+
+
+@dataclass(frozen=True)
 class Metric:
     """A column of ``compare``'s table: ``measure(...)[key]`` formatted by ``fmt``; with
     ``legend`` (a format string too), also in the run's legend."""
@@ -143,6 +191,11 @@ class Scene:
         """Scene-specific figures of a finished run (beside plot's generic ones)."""
         return []
 
+    def pictures(self, cfg: "Config", state: "ParticleState", meta: Any) -> list[Picture]:
+        """The kernel-rendered pictures of a snapshot (``meta``: its SnapshotMeta) that
+        ``plot`` and ``frames`` draw, the scene's paper figures."""
+        return default_pictures(cfg.domain.ndim)
+
     # ---------------------------------------------------------------- helpers
     def check(self, cfg: "Config") -> None:
         """Raise the ConfigError of cross_check's first problem (for set-ups handed a
@@ -187,6 +240,10 @@ class ModuleScene(Scene):
     def figures(self, cfg, state, outdir):
         fn = getattr(self.module(), "figures", None)
         return fn(cfg, state, outdir) if fn is not None else []
+
+    def pictures(self, cfg, state, meta):
+        fn = getattr(self.module(), "pictures", None)
+        return fn(cfg, state, meta) if fn is not None else super().pictures(cfg, state, meta)
 
 
 def lazy_attributes(package: str, implementation: str) -> Callable[[str], Any]:
@@ -247,5 +304,5 @@ def scenes() -> Mapping[str, Scene]:
     return MappingProxyType(_SCENES)
 
 
-__all__ = ["QUANTITIES", "ExactSolution", "Metric", "ModuleScene", "Problem", "Scene", "find_scene", "lazy_attributes",
+__all__ = ["QUANTITIES", "ExactSolution", "Metric", "ModuleScene", "Picture", "default_pictures", "Problem", "Scene", "find_scene", "lazy_attributes",
            "get_scene", "register_scene", "scenes", "unregister_scene"]

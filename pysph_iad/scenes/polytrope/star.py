@@ -33,7 +33,7 @@ import numpy as np
 from pysph_iad.config import Config
 from pysph_iad.io.diagnostics import conserved, read_diagnostics, read_series
 from pysph_iad.errors import ConfigError
-from pysph_iad.scenes.base import ExactSolution
+from pysph_iad.scenes.base import ExactSolution, Picture
 from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
 from pysph_iad.setup.relaxation import relax
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
@@ -270,3 +270,13 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
           f"N = {state.n}): drho_c/rho_c = {res['drho_c']:+.3g}, dR_s/R_s = {res['dr_s']:+.3g}, "
           f"E_kin/E_int = {res['ekin_eint']:.2g}, |dE|/E0 = {res['de_e0']:.2g}")
     return res
+
+
+def pictures(cfg: Config, state: ParticleState, meta) -> list[Picture]:
+    """The star's density slice through its centre of mass (the orbital-plane picture of a
+    single star, cgs), with the model radius."""
+    c = centre_of_mass(state) if state.n else None
+    r = float(cfg.scene.radius)
+    return [Picture("slice", "density", units="g cm$^{-3}$", centre=None if c is None else
+                    tuple(float(x) for x in c), width=2.6 * r, length_unit=("cm", 1.0),
+                    time_unit=("s", 1.0), circles=(("model R", r),))]

@@ -17,7 +17,7 @@ from pysph_iad.config import Config
 from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.setup.lattice import close_packed, cubic
 from pysph_iad.reference.sedov_exact import SedovSolution
-from pysph_iad.scenes.base import ExactSolution
+from pysph_iad.scenes.base import ExactSolution, Picture
 from pysph_iad.state import ParticleState
 
 
@@ -117,3 +117,17 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
           f"(of the post-shock density), shock radius {result['shock_radius_measured']:.4f} "
           f"vs exact {result['shock_radius_exact']:.4f} ({100 * result['shock_radius_error']:.2f}%)")
     return result
+
+
+def pictures(cfg: Config, state: ParticleState, meta) -> list[Picture]:
+    """The density slice through the blast centre and the column density (3D), both with
+    the exact shock radius (code units, as the &sedov group has them)."""
+    try:
+        circles = (("exact shock R", exact(cfg, meta.time).radius),)
+    except ValueError:  # t = 0
+        circles = ()
+    out = [Picture("slice", "density", units="code units", circles=circles)]
+    if cfg.domain.ndim == 3:
+        out.append(Picture("projection", "column density", kind="projection",
+                           units="code units", circles=circles))
+    return out

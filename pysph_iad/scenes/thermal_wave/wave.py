@@ -35,7 +35,7 @@ from scipy.spatial import ConvexHull, Voronoi
 from pysph_iad.config import Config
 from pysph_iad.neighbours import SLACK, Domain, NeighbourSearch
 from pysph_iad.kernels import Kernel, eta_from_nb
-from pysph_iad.scenes.base import ExactSolution
+from pysph_iad.scenes.base import ExactSolution, Picture
 from pysph_iad.setup.lattice import cubic
 from pysph_iad.state import ParticleState
 
@@ -170,3 +170,13 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
           f"{cfg.scene.distribution}, N = {state.n}): L2 error {result['l2']:.4f} of the wave, "
           f"max error {100 * result['linf']:.2f}% of its peak")
     return result
+
+
+def pictures(cfg: Config, state: ParticleState, meta) -> list[Picture]:
+    """The specific internal energy (the wave) and the density, sliced through the centre
+    (cgs: the box is in cm, t in s)."""
+    c = tuple(float(x) for x in centre(cfg))
+    common = dict(centre=c, length_unit=("cm", 1.0), time_unit=("s", 1.0))
+    return [Picture("slice", "specific internal energy", field="u", units="erg g$^{-1}$",
+                    normalise=True, cmap="inferno", **common),
+            Picture("density", "density", units="g cm$^{-3}$", **common)]
