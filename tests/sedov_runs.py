@@ -24,11 +24,17 @@ def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra:
 
 
 @cache
-def sedov_result(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0) -> dict[str, float]:
-    """Run to t = 0.1 and return the exact-solution errors and the energy drift."""
+def sedov_run(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0):
+    """Run to t = 0.1 (once per session): (cfg, output folder, RunResult)."""
     cfg = config_from_text(sedov_text(nside, scheme, ndim, nb), f"<sedov {ndim}D {nside} {scheme}>")
     out = Path(tempfile.mkdtemp(prefix=f"sedov{ndim}d_{nside}_{scheme}_"))
-    res = run(cfg, output_dir=out, quiet=True)
+    return cfg, out, run(cfg, output_dir=out, quiet=True)
+
+
+@cache
+def sedov_result(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0) -> dict[str, float]:
+    """Run to t = 0.1 and return the exact-solution errors and the energy drift."""
+    cfg, out, res = sedov_run(nside, scheme, ndim, nb)
     errors = measure(cfg, res.state)
     diag = read_diagnostics(out / "diagnostics.csv")
     e = diag["e_tot"]

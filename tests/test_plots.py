@@ -40,7 +40,8 @@ def sedov_state(ndim: int, nside: int, uniform: bool = False) -> ParticleState:
         p = p + 1e-5
     vel = np.zeros((n, 3))
     vel[:, :ndim] = (v / r)[:, None] * pos[:, :ndim]
-    return ParticleState(pos=pos, vel=vel, mass=np.full(n, 1.0 / n), u=p / ((GAMMA - 1) * rho),
+    # masses for the density (cell volume 1/n): the kernel-interpolated density is then rho
+    return ParticleState(pos=pos, vel=vel, mass=rho / n, u=p / ((GAMMA - 1) * rho),
                          h=np.full(n, 1.3 / nside), ids=np.arange(1, n + 1), time=T, step=42,
                          dt=1e-4, rho=rho, pressure=p)
 
@@ -72,27 +73,31 @@ def test_plot_snapshot_sedov(tmp_path: Path, ndim: int, nside: int, nml: str) ->
     snap = write(tmp_path / "snapshot_0003.hdf5", sedov_state(ndim, nside), ndim, nml)
     out = tmp_path / "figs"
     paths = plot_snapshot(snap, out)
-    assert paths == [out / "snapshot_0003_slice.png", out / "snapshot_0003_profiles.png"]
+    pictures = ["slice", "projection"] if ndim == 3 else ["slice"]
+    assert paths == [out / f"snapshot_0003_{p}.png" for p in (*pictures, "profiles")]
     slice_img = assert_png(paths[0])
-    assert_png(paths[1])
+    for p in paths[1:]:
+        assert_png(p)
     assert slice_img.var() > 0
     # the blast must show in the map itself, not only in the labels around it
     assert map_window_variance(slice_img) > 1e-3
 
 
 def test_slice_of_uniform_state_is_flat(tmp_path: Path) -> None:
-    """Control for the test above: a uniform density gives a single-colour map patch."""
+    """Control for the test above: a uniform density gives a single-colour map patch (the
+    kernel interpolation's lattice ripple, 5e-4 here, stays within a few colours of the
+    colour scale, which is never narrower than +-1%)."""
     snap = write(tmp_path / "snapshot_0000.hdf5", sedov_state(3, 20, uniform=True), 3, NML_3D)
     img = assert_png(plot_snapshot(snap, exact=None)[0])
     assert (tmp_path / "snapshot_0000_profiles.png").is_file()  # default out_dir
-    assert map_window_variance(img) == 0.0
+    assert map_window_variance(img) < 1e-4  # (the blast above: > 1e-3)
 
 
 def test_exact_overlay_changes_profiles(tmp_path: Path) -> None:
     snap = write(tmp_path / "snapshot_0003.hdf5", sedov_state(3, 20), 3, NML_3D)
-    with_exact = plot_snapshot(snap, tmp_path / "auto")[1].read_bytes()
-    forced = plot_snapshot(snap, tmp_path / "forced", exact="sedov")[1].read_bytes()
-    without = plot_snapshot(snap, tmp_path / "none", exact=None)[1].read_bytes()
+    with_exact = plot_snapshot(snap, tmp_path / "auto")[-1].read_bytes()
+    forced = plot_snapshot(snap, tmp_path / "forced", exact="sedov")[-1].read_bytes()
+    without = plot_snapshot(snap, tmp_path / "none", exact=None)[-1].read_bytes()
     assert with_exact == forced
     assert with_exact != without
 
@@ -100,7 +105,7 @@ def test_exact_overlay_changes_profiles(tmp_path: Path) -> None:
 def test_exact_overlay_needs_a_sedov_namelist(tmp_path: Path) -> None:
     snap = write(tmp_path / "s_0001.hdf5", sedov_state(3, 8), 3, "")
     with pytest.warns(UserWarning, match="no namelist"):
-        assert len(plot_snapshot(snap, exact="auto")) == 2
+        assert len(plot_snapshot(snap, exact="auto")) == 3  # slice, projection, profiles
     with pytest.raises(ValueError, match="no namelist"):
         plot_snapshot(snap, exact="sedov")
     with pytest.raises(ValueError, match="exact must be"):
@@ -153,6 +158,7 @@ def test_plot_run_uses_newest_snapshot(tmp_path: Path) -> None:
     write(tmp_path / "snapshot_0012.hdf5", state, 3, NML_3D)
     write(tmp_path / "snapshot_last_good.hdf5", state, 3, NML_3D)
     assert plot_run(tmp_path, cfg, state) == [tmp_path / "snapshot_0012_slice.png",
+                                              tmp_path / "snapshot_0012_projection.png",
                                               tmp_path / "snapshot_0012_profiles.png"]
     write_csv(tmp_path / "diagnostics.csv")
     paths = plot_run(tmp_path, cfg, state)

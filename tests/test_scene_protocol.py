@@ -158,9 +158,9 @@ def test_plot_and_compare_use_the_scenes_exact_and_metrics(blob, tmp_path: Path)
         cfg = config_from_text(NML.format(scheme=scheme, plots=".false."), f"<{scheme}>")
         dirs.append(run(cfg, output_dir=tmp_path / scheme, quiet=True).output_dir)
     snap = sorted(dirs[0].glob("snapshot_0*.hdf5"))[-1]
-    forced = plot_snapshot(snap, tmp_path / "forced", exact="blob")[1].read_bytes()
-    auto = plot_snapshot(snap, tmp_path / "auto")[1].read_bytes()
-    without = plot_snapshot(snap, tmp_path / "none", exact=None)[1].read_bytes()
+    forced = plot_snapshot(snap, tmp_path / "forced", exact="blob")[-1].read_bytes()
+    auto = plot_snapshot(snap, tmp_path / "auto")[-1].read_bytes()
+    without = plot_snapshot(snap, tmp_path / "none", exact=None)[-1].read_bytes()
     assert forced == auto != without
     with pytest.raises(ValueError, match="the scene is 'blob', not 'sedov'"):
         plot_snapshot(snap, tmp_path / "x", exact="sedov")
