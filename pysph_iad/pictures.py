@@ -32,6 +32,7 @@ __all__ = ["Rendered", "snapshot_pictures", "render_picture", "colour_limits", "
 _DPI = 120
 _FIGSIZE = (6.4, 5.6)   # 768 x 672 pixels at 120 dpi: even, as an H.264 movie needs
 LOG_DECADES = 2.0       # auto scaling: log when the positive values span more than this
+LOG_RANGE = 1e-8        # log scale: no lower limit below this x the maximum (kernel tails)
 
 
 @dataclass(frozen=True)
@@ -98,22 +99,31 @@ def render_picture(state: ParticleState, meta: SnapshotMeta, pic: Picture, cfg: 
 
 
 def _use_log(pic: Picture, data: np.ndarray) -> bool:
+    """The picture's choice, else: the positive values' 0.5-99.5 percentiles span more than
+    LOG_DECADES (so the thin kernel tails at a free surface do not decide it)."""
     if pic.log is not None:
         return bool(pic.log)
     pos = data[np.isfinite(data) & (data > 0)]
-    return bool(pos.size and pos.min() > 0 and np.log10(pos.max() / pos.min()) > LOG_DECADES)
+    if not pos.size:
+        return False
+    lo, hi = np.percentile(pos, [0.5, 99.5])
+    return bool(lo > 0 and np.log10(hi / lo) > LOG_DECADES)
 
 
 def colour_limits(pic: Picture, datas: Sequence[np.ndarray]) -> tuple[float, float, bool]:
     """(vmin, vmax, log) over one or more images of ``pic``: the picture's fixed limits where
     it has them, else the images' range (log: of their positive values), widened to at least
-    +-1% of its middle so that a uniform field draws as one colour, not as amplified noise."""
+    +-1% of its middle so that a uniform field draws as one colour, not as amplified noise;
+    a log scale spans at most 1/LOG_RANGE (pixels below draw in the lowest colour, zero ones
+    grey)."""
     allv = np.concatenate([np.ravel(d) for d in datas]) if datas else np.zeros(0)
     fin = allv[np.isfinite(allv)]
     log = _use_log(pic, fin)
     sel = fin[fin > 0] if log else fin
     lo = float(sel.min()) if sel.size else (1.0 if log else 0.0)
     hi = float(sel.max()) if sel.size else (10.0 if log else 1.0)
+    if log:
+        lo = max(lo, hi * LOG_RANGE)
     mid = 0.5 * (lo + hi)
     if hi - lo < 0.02 * abs(mid):
         lo, hi = mid - 0.01 * abs(mid), mid + 0.01 * abs(mid)
