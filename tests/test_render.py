@@ -200,3 +200,18 @@ def test_frames_movie_when_ffmpeg_is_installed(tmp_path: Path) -> None:
     frames, movies, note = render_frames(tmp_path, tmp_path / "f", npix=32)
     assert [m.name for m in movies] == ["slice.mp4", "projection.mp4"]
     assert all(m.stat().st_size > 1000 for m in movies)
+
+
+def test_picture_of_a_function_of_the_state(tmp_path: Path) -> None:
+    """The merger's star-of-origin colouring (Fig. 13) through the hook: a normalised slice of
+    an indicator is the local mass fraction, 1 and 0 far from the contact, between at it."""
+    snap = write_blast(tmp_path / "snapshot_0000.hdf5", 0.2)
+    state, meta = read_snapshot(snap)
+    pic = Picture("origin", "fraction from star 1", field=lambda s: (s.pos[:, 0] < 0).astype(float),
+                  normalise=True, log=False, vmin=0.0, vmax=1.0, units="1", npix=40)
+    r = render_picture(state, meta, pic)
+    assert r.data.shape == (40, 40)
+    row = r.data[20]
+    assert np.allclose(row[8:12], 1.0) and np.allclose(row[28:32], 0.0)
+    assert 0.2 < row[19] < 0.8 and np.all((r.data >= -1e-12) & (r.data <= 1 + 1e-12))
+    assert colour_limits(pic, [r.data]) == (0.0, 1.0, False)
