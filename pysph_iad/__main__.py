@@ -63,6 +63,23 @@ def _plot(argv: list[str]) -> int:
     return 0
 
 
+def _export_yt(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="python -m pysph_iad export-yt",
+                                description="Copy a snapshot into the form yt's SWIFT frontend "
+                                "opens (scalar header and unit attributes); swiftsimio and "
+                                "pynbody open the snapshot itself.")
+    p.add_argument("snapshot", type=Path)
+    p.add_argument("--output", type=Path, default=None, metavar="FILE",
+                   help="default: SNAPSHOT's name with _yt before .hdf5")
+    a = p.parse_args(argv)
+    from pysph_iad.io.snapshot import export_for_yt
+    try:
+        print(export_for_yt(a.snapshot, a.output))
+    except OSError as exc:
+        raise PysphError(f"cannot write the yt copy: {exc}") from None
+    return 0
+
+
 def _list(argv: list[str]) -> int:
     _list_shipped()
     return 0
@@ -80,6 +97,7 @@ COMMANDS: dict[str, tuple[Callable[[list[str]], int], str]] = {
     "list": (_list, "(the shipped namelists, with their first comment line)"),
     "plot": (_plot, "SNAPSHOT [--output DIR]"),
     "keys": (_keys, "(every namelist key, as a markdown table)"),
+    "export-yt": (_export_yt, "SNAPSHOT [--output FILE]   (a copy that yt opens)"),
     **{name: (lambda argv, name=name: study_command(name)(argv), usage)
        for name, (_, usage) in STUDY_COMMANDS.items()},
 }

@@ -33,8 +33,8 @@ ROLES = ("evolved", "restart", "derived", "scratch")
 @dataclass(frozen=True)
 class Field:
     """One per-particle array. ``shape`` is per particle (``()`` or ``(3,)``); ``dataset`` is
-    its name in a snapshot's ``/PartType0`` (GADGET/SWIFT names where they exist; None for
-    scratch fields); ``disk_dtype`` its type there when it differs (ids are unsigned on disk);
+    its name in a snapshot's ``/PartType0`` (SWIFT's names where they exist, the GADGET
+    ones as ``aliases``; None for scratch fields); ``disk_dtype`` its type there when it differs (ids are unsigned on disk);
     ``fill`` the value a new array starts with; ``units`` its dimension in words."""
 
     name: str
@@ -49,6 +49,12 @@ class Field:
     #: for a computed field: the next evaluation starts from its last value (h: the guess of
     #: the density solve), so a new step keeps it instead of resetting it to ``fill``
     kept: bool = False
+    #: its dimension as exponents of SWIFT's base units (U_L, U_M, U_t, U_I, U_T): written as
+    #: the per-dataset unit attributes swiftsimio, yt and pynbody read (``units`` in words)
+    dims: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    #: other names of the same dataset (HDF5 hard links: no copy), e.g. the GADGET name of a
+    #: dataset written under SWIFT's name; the reader also accepts them (older files)
+    aliases: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.role not in ROLES:
@@ -83,7 +89,9 @@ def declare(f: Field) -> Field:
     old = _FIELDS.get(f.name)
     if old is not None and old != f:
         raise ValueError(f"field {f.name!r} is already declared differently: {old}")
-    clash = [g.name for g in _FIELDS.values() if f.dataset and g.dataset == f.dataset and g.name != f.name]
+    names = {f.dataset, *f.aliases} - {None}
+    clash = [g.name for g in _FIELDS.values() if g.name != f.name
+             and names & {g.dataset, *g.aliases}]
     if clash:
         raise ValueError(f"field {f.name!r}: dataset {f.dataset!r} is already {clash[0]!r}'s")
     _FIELDS[f.name] = f
@@ -103,34 +111,46 @@ def catalogue() -> Mapping[str, Field]:
 
 
 def by_dataset(dataset: str) -> Field | None:
-    return next((f for f in _FIELDS.values() if f.dataset == dataset), None)
+    """The field stored under ``dataset`` (its name or one of its aliases)."""
+    return next((f for f in _FIELDS.values() if dataset == f.dataset or dataset in f.aliases), None)
 
 
 _V, _S = (3,), ()
+# unit exponents (U_L, U_M, U_t, U_I, U_T) of the dimensions the fields have
+LENGTH, MASS, VELOCITY = (1, 0, 0, 0, 0), (0, 1, 0, 0, 0), (1, 0, -1, 0, 0)
+ACCELERATION, DENSITY = (1, 0, -2, 0, 0), (-3, 1, 0, 0, 0)
+SPECIFIC_ENERGY, SPECIFIC_POWER = (2, 0, -2, 0, 0), (2, 0, -3, 0, 0)
+PRESSURE = (-1, 1, -2, 0, 0)
 #: The fields every state has, in the order snapshots list them.
 BASE_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
-    Field("pos", np.float64, _V, "evolved", "Coordinates", "length", doc="coordinates (z = 0 in 2D)"),
-    Field("vel", np.float64, _V, "evolved", "Velocities", "length / time", doc="velocities"),
-    Field("mass", np.float64, _S, "evolved", "Masses", "mass", doc="particle masses"),
-    Field("rho", np.float64, _S, "restart", "Density", "mass / length^3", doc="SPH density"),
-    Field("u", np.float64, _S, "evolved", "InternalEnergy", "energy / mass",
+    Field("pos", np.float64, _V, "evolved", "Coordinates", "length", dims=LENGTH, doc="coordinates (z = 0 in 2D)"),
+    Field("vel", np.float64, _V, "evolved", "Velocities", "length / time", dims=VELOCITY, doc="velocities"),
+    Field("mass", np.float64, _S, "evolved", "Masses", "mass", dims=MASS, doc="particle masses"),
+    Field("rho", np.float64, _S, "restart", "Densities", "mass / length^3", dims=DENSITY,
+          aliases=("Density",), doc="SPH density"),
+    Field("u", np.float64, _S, "evolved", "InternalEnergies", "energy / mass",
+          dims=SPECIFIC_ENERGY, aliases=("InternalEnergy",),
           doc="specific internal energy"),
-    Field("h", np.float64, _S, "restart", "SmoothingLength", "length", kept=True,
+    Field("h", np.float64, _S, "restart", "SmoothingLengths", "length", kept=True,
+          dims=LENGTH, aliases=("SmoothingLength",),
           doc="smoothing length"),
     Field("ids", np.int64, _S, "evolved", "ParticleIDs", "", disk_dtype=np.uint64,
           doc="particle identifiers (unsigned on disk, as GADGET and SWIFT store them)"),
-    Field("pressure", np.float64, _S, "restart", "Pressure", "mass / (length time^2)", doc="pressure"),
-    Field("acc", np.float64, _V, "restart", "Accelerations", "length / time^2",
+    Field("pressure", np.float64, _S, "restart", "Pressures", "mass / (length time^2)",
+          dims=PRESSURE, aliases=("Pressure",), doc="pressure"),
+    Field("acc", np.float64, _V, "restart", "Accelerations", "length / time^2", dims=ACCELERATION,
           doc="total acceleration of the last force evaluation"),
     Field("dudt", np.float64, _S, "restart", "InternalEnergyRate", "energy / (mass time)",
+          dims=SPECIFIC_POWER,
           doc="du/dt of the last force evaluation"),
     Field("omega", np.float64, _S, "restart", "Omega", "", fill=1.0,
           doc="grad-h term Omega = 1 - dh/drho sum m dW/dh"),
-    Field("cs", np.float64, _S, "derived", "SoundSpeed", "length / time", doc="sound speed"),
+    Field("cs", np.float64, _S, "derived", "SoundSpeeds", "length / time", dims=VELOCITY,
+          aliases=("SoundSpeed",), doc="sound speed"),
     Field("nneigh", np.int32, _S, "derived", "NeighbourNumber", "", doc="neighbours within 2h"),
     Field("iad_fallback", np.int32, _S, "derived", "IADFallback", "",
           doc="1 where the IAD matrix was too ill-conditioned and the vector scheme was used"),
-    Field("phi", np.float64, _S, "derived", "Potentials", "length^2 / time^2",
+    Field("phi", np.float64, _S, "derived", "Potentials", "length^2 / time^2", dims=SPECIFIC_ENERGY,
           doc="gravitational potential per unit mass (SWIFT's name; 0 without self-gravity)"),
     # the integrator's predicted values at the new time, where the forces are evaluated
     Field("vel_pred", np.float64, _V, "scratch", None, "length / time",

@@ -29,8 +29,11 @@ def test_catalogue_is_consistent() -> None:
         assert (f.dataset is None) == (f.role == "scratch")
     # the GADGET/SWIFT names the readers know
     assert {field_spec(n).dataset for n in ("pos", "vel", "mass", "ids", "rho", "h", "u")} == {
-        "Coordinates", "Velocities", "Masses", "ParticleIDs", "Density", "SmoothingLength",
-        "InternalEnergy"}
+        "Coordinates", "Velocities", "Masses", "ParticleIDs", "Densities", "SmoothingLengths",
+        "InternalEnergies"}
+    assert field_spec("rho").aliases == ("Density",)      # the GADGET name, as a hard link
+    with pytest.raises(ValueError, match="dataset 'Density'|already"):
+        declare(Field("rho_again", np.float64, (), "derived", "Density"))
     with pytest.raises(ValueError, match="already declared"):
         declare(Field("star_test", np.int32, (), "evolved", "StarIDTest"))
     with pytest.raises(ValueError, match="dataset 'Coordinates'"):

@@ -106,28 +106,50 @@ def test_file_has_gadget_swift_layout(tmp_path: Path) -> None:
         assert list(hdr["NumPart_Total"]) == [n, 0, 0, 0, 0, 0]
         assert list(hdr["NumPart_Total_HighWord"]) == [0] * 6
         assert list(hdr["MassTable"]) == [0.0] * 6
-        assert hdr["Time"] == state.time and hdr["Redshift"] == 0.0
-        np.testing.assert_array_equal(hdr["BoxSize"], [1.0, 0.3 + 0.1, 0.0])
-        np.testing.assert_array_equal(hdr["BoxOrigin"], [-0.5, -0.1, 0.0])
+        # SWIFT's layout: 1-element arrays, as swiftsimio reads them
+        assert list(hdr["Time"]) == [state.time] and list(hdr["Redshift"]) == [0.0]
+        # 2D: x periodic, y open (widened to hold every particle), z of x's size
+        lo, hi = np.array([-0.5, -0.1, 0.0]), np.array([0.5, 0.3, 0.0])
+        origin = np.array([-0.5, min(-0.1, state.pos[:, 1].min()), 0.0])
+        np.testing.assert_array_equal(hdr["BoxOrigin"], origin)
+        np.testing.assert_array_equal(hdr["BoxLow"], lo)
+        np.testing.assert_array_equal(hdr["BoxHigh"], hi)
+        size = hdr["BoxSize"]
+        assert size.shape == (3,) and size[2] == size[:2].max()
         assert list(hdr["Periodic"]) == [1, 0, 0]
-        assert hdr["NumFilesPerSnapshot"] == 1 and hdr["Dimension"] == 2
-        assert hdr["Flag_Entropy_ICs"] == 0
-        assert hdr["Code"] == "pysph_iad" and hdr["CodeVersion"] == pysph_iad.__version__
-        for key in ("length", "mass", "time", "current", "temperature"):
-            (name,) = [k for k in f["Units"].attrs if k.startswith(f"Unit {key} in cgs")]
-            assert f["Units"].attrs[name] == 1.0
-        assert "Unit length in cgs (U_L)" in f["Units"].attrs
+        assert list(hdr["NumFilesPerSnapshot"]) == [1] and list(hdr["Dimension"]) == [2]
+        assert list(hdr["Flag_Entropy_ICs"]) == [0]
+        assert hdr["Code"] == b"SWIFT" and hdr["Producer"] == b"pysph_iad"
+        assert hdr["CodeVersion"] == pysph_iad.__version__.encode()
+        for grp in ("Units", "InternalCodeUnits"):
+            for key in ("length", "mass", "time", "current", "temperature"):
+                (name,) = [k for k in f[grp].attrs if k.startswith(f"Unit {key} in cgs")]
+                assert list(f[grp].attrs[name]) == [1.0]
+        assert list(f["Policy"].attrs["cosmological integration"]) == [0]
+        assert list(f["Cosmology"].attrs["Cosmological run"]) == [0]
         gas = f["PartType0"]
         for name, shape in (("Coordinates", (n, 3)), ("Velocities", (n, 3)),
-                            ("Accelerations", (n, 3)), ("Masses", (n,)), ("Density", (n,)),
-                            ("InternalEnergy", (n,)), ("SmoothingLength", (n,)),
-                            ("Pressure", (n,)), ("InternalEnergyRate", (n,)), ("Omega", (n,))):
+                            ("Accelerations", (n, 3)), ("Masses", (n,)), ("Densities", (n,)),
+                            ("InternalEnergies", (n,)), ("SmoothingLengths", (n,)),
+                            ("Pressures", (n,)), ("InternalEnergyRate", (n,)), ("Omega", (n,)),
+                            ("CodeCoordinates", (n, 3))):
             assert gas[name].shape == shape and gas[name].dtype == np.float64, name
+        # the GADGET names: hard links to the same datasets
+        for swift, gadget in (("Densities", "Density"), ("InternalEnergies", "InternalEnergy"),
+                              ("SmoothingLengths", "SmoothingLength"), ("Pressures", "Pressure")):
+            assert gas[swift].id == gas[gadget].id
+        # SWIFT's per-dataset units: density is U_M U_L^-3
+        d = gas["Densities"].attrs
+        assert [d[f"{u} exponent"][0] for u in ("U_L", "U_M", "U_t")] == [-3.0, 1.0, 0.0]
         assert gas["ParticleIDs"].dtype == np.uint64
         np.testing.assert_array_equal(gas["ParticleIDs"][()], state.ids)
         assert gas["NeighbourNumber"].shape == (n,) and gas["IADFallback"].shape == (n,)
-        # Coordinates are the code's own, not shifted by BoxOrigin.
-        assert gas["Coordinates"][()].tobytes() == state.pos.tobytes()
+        # Coordinates are relative to BoxOrigin, inside [0, BoxSize); CodeCoordinates exact
+        assert gas["CodeCoordinates"][()].tobytes() == state.pos.tobytes()
+        rel = gas["Coordinates"][()]
+        np.testing.assert_allclose(rel[:, 1], state.pos[:, 1] - origin[1], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(rel[:, 0], np.mod(state.pos[:, 0] + 0.5, 1.0), atol=1e-15)
+        assert (rel >= 0).all() and (rel[:, :2] < size[:2]).all()
         assert f["Parameters"].attrs["run:tend"] == "1.0"
         rst = f["Restart"].attrs
         assert rst["Step"] == state.step and rst["Time"] == state.time and rst["Dt"] == state.dt
@@ -233,11 +255,13 @@ def test_read_truncated_file(tmp_path: Path, keep: float) -> None:
         read_snapshot(path)
 
 
-@pytest.mark.parametrize("dataset", ["Density", "Omega", "ParticleIDs", "InternalEnergyRate"])
+@pytest.mark.parametrize("dataset", ["Densities", "Omega", "ParticleIDs", "InternalEnergyRate"])
 def test_read_missing_dataset(tmp_path: Path, dataset: str) -> None:
     path = write(tmp_path / "hole_0000.hdf5", make_state(10, 3, seed=4))
     with h5py.File(path, "r+") as f:
         del f["PartType0"][dataset]
+        if dataset == "Densities":
+            del f["PartType0"]["Density"]     # its GADGET alias, which the reader accepts
     with pytest.raises(SnapshotError, match=f"hole_0000.hdf5.*PartType0/{dataset}.*missing"):
         read_snapshot(path)
 
@@ -253,7 +277,7 @@ def test_read_missing_restart_attribute(tmp_path: Path) -> None:
 def test_optional_fields_may_be_absent(tmp_path: Path) -> None:
     path = write(tmp_path / "opt_0000.hdf5", make_state(10, 3, seed=6))
     with h5py.File(path, "r+") as f:
-        for name in ("NeighbourNumber", "IADFallback", "SoundSpeed"):
+        for name in ("NeighbourNumber", "IADFallback", "SoundSpeeds", "SoundSpeed"):
             del f["PartType0"][name]
     back, _ = read_snapshot(path)
     assert back.nneigh.shape == (10,) and not back.nneigh.any()

@@ -32,6 +32,8 @@ from pysph_iad.fields import BASE_FIELDS, by_dataset, field_spec
 from pysph_iad.state import ParticleState
 
 _RESERVED_RESTART = frozenset({"Step", "Time", "Dt", "ForcesValid", "NamelistText"})
+#: /Parameters entries written for the readers, not namelist keys
+_READER_PARAMETERS = frozenset({"InitialConditions:periodic"})
 _UNITS = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
           "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)")
 
@@ -113,6 +115,20 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
             raise ValueError("ParticleState.ids must be >= 0 (stored as uint64)")
         arrays[spec.dataset] = arr.astype(spec.disk_dtype, copy=False) if spec.disk_dtype else arr
 
+    # Coordinates for the readers: relative to the origin of a box that holds every particle
+    # (yt, swiftsimio and pynbody take the domain to be [0, BoxSize)); the code's own, exact
+    # values go to CodeCoordinates, which our reader takes: a restart stays bit-exact.
+    origin, size = _reader_box(state.pos if n else np.zeros((0, 3)), lo, hi, per, ndim)
+    code_pos = arrays["Coordinates"]
+    shifted = code_pos - origin
+    for k in range(ndim):
+        if per[k]:           # a periodic image outside the box is wrapped in (the code's are in)
+            L = hi[k] - lo[k]
+            col = np.mod(shifted[:, k], L)
+            shifted[:, k] = np.where(col >= L, 0.0, col)
+    if ndim == 2:
+        shifted[:, 2] = 0.0
+
     # Leading dot + pid suffix: never matches the snapshot pattern, never collides between runs.
     tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
     try:
@@ -124,26 +140,53 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
             hdr.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)  # GADGET low word
             hdr.attrs["NumPart_Total_HighWord"] = (counts >> np.uint64(32)).astype(np.uint32)
             hdr.attrs["MassTable"] = np.zeros(6, dtype=np.float64)  # masses are per particle
-            hdr.attrs["Time"] = np.float64(state.time)
-            hdr.attrs["Redshift"] = np.float64(0.0)
-            hdr.attrs["BoxSize"] = hi - lo
-            hdr.attrs["NumFilesPerSnapshot"] = np.int32(1)
-            hdr.attrs["Dimension"] = np.int32(ndim)
-            hdr.attrs["Flag_Entropy_ICs"] = np.int32(0)
-            hdr.attrs["BoxOrigin"] = lo
+            hdr.attrs["Time"] = np.array([state.time], dtype=np.float64)   # SWIFT: 1-element
+            hdr.attrs["Redshift"] = np.array([0.0])
+            hdr.attrs["Scale-factor"] = np.array([1.0])
+            hdr.attrs["BoxSize"] = size
+            hdr.attrs["NumFilesPerSnapshot"] = np.array([1], dtype=np.int32)
+            hdr.attrs["ThisFile"] = np.array([0], dtype=np.int32)
+            hdr.attrs["Dimension"] = np.array([ndim], dtype=np.int32)
+            hdr.attrs["Flag_Entropy_ICs"] = np.array([0], dtype=np.int32)
+            hdr.attrs["OutputType"] = np.bytes_("FullVolume")
+            hdr.attrs["BoxOrigin"] = origin        # Coordinates = CodeCoordinates - BoxOrigin
+            hdr.attrs["BoxLow"] = lo               # the code's box (&domain box_lo, box_hi)
             hdr.attrs["BoxHigh"] = hi
             hdr.attrs["Periodic"] = per
-            hdr.attrs["Code"] = "pysph_iad"
-            hdr.attrs["CodeVersion"] = __version__
-            units = f.create_group("Units")
-            for key in _UNITS:
-                units.attrs[key] = np.float64(1.0)
+            # yt picks its SWIFT frontend (the one that reads /Units) by Code == b"SWIFT", and
+            # reads it as bytes: the layout is SWIFT's; the program that wrote it is Producer.
+            hdr.attrs["Code"] = np.bytes_("SWIFT")
+            hdr.attrs["Producer"] = np.bytes_("pysph_iad")
+            hdr.attrs["CodeVersion"] = np.bytes_(__version__)
+            for grp in ("Units", "InternalCodeUnits"):
+                units = f.create_group(grp)
+                for key in _UNITS:
+                    units.attrs[key] = np.array([1.0])
+            f.create_group("Policy").attrs["cosmological integration"] = np.array([0], np.int32)
+            cosmo = f.create_group("Cosmology")
+            cosmo.attrs["Cosmological run"] = np.array([0], dtype=np.int32)
+            cosmo.attrs["Scale-factor"] = np.array([1.0])
+            cosmo.attrs["Redshift"] = np.array([0.0])
+            f.create_group("HydroScheme").attrs["Scheme"] = np.bytes_(
+                f"pysph_iad {(meta or {}).get('Scheme', '')}".strip())
+            f.create_group("SubgridScheme")
             gas = f.create_group("PartType0")
             for name, arr in arrays.items():
-                gas.create_dataset(name, data=arr)
+                spec = by_dataset(name)
+                ds = gas.create_dataset(name, data=shifted if name == "Coordinates" else arr)
+                _unit_attrs(ds, spec.dims, spec.doc)
+                for alias in spec.aliases:
+                    gas[alias] = ds                 # hard link: the same data, a second name
+            if n or "Coordinates" in arrays:
+                ds = gas.create_dataset("CodeCoordinates", data=code_pos)
+                _unit_attrs(ds, field_spec("pos").dims,
+                            "coordinates exactly as the code holds them (Coordinates + BoxOrigin, "
+                            "unrounded)")
             par = f.create_group("Parameters")
             for key, val in (parameters or {}).items():
                 par.attrs[key] = str(val)
+            # what yt's SWIFT frontend asks for (one flag for the box)
+            par.attrs[next(iter(_READER_PARAMETERS))] = str(int(bool(per[:ndim].all())))
             rst = f.create_group("Restart")
             rst.attrs["Step"] = np.int64(state.step)
             rst.attrs["Time"] = np.float64(state.time)
@@ -162,6 +205,43 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
         raise
     _fsync_dir(final.parent)
     return final
+
+
+def _reader_box(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, per: np.ndarray,
+                ndim: int) -> tuple[np.ndarray, np.ndarray]:
+    """Origin and size of the box the readers see, [origin, origin + size): the code's box on
+    a periodic axis (its particles are inside it), on an open axis the code's box widened to
+    hold every particle (an expanding star); a little margin so that no shifted coordinate
+    rounds onto the upper edge.  Unused axes (z in 2D): origin 0, size that of x."""
+    origin, top = lo.copy(), hi.copy()
+    if pos.shape[0]:
+        for k in range(ndim):
+            if not per[k]:
+                origin[k] = min(lo[k], float(pos[:, k].min()))
+                top[k] = max(hi[k], float(pos[:, k].max()))
+    size = top - origin
+    size[:ndim] *= 1.0 + 1e-12
+    size[:ndim] += 1e-300
+    size[ndim:] = size[:ndim].max()
+    origin[ndim:] = 0.0
+    return origin, size
+
+
+def _unit_attrs(ds: h5py.Dataset, dims: tuple[float, ...], doc: str) -> None:
+    """SWIFT's per-dataset unit metadata (read by swiftsimio and pynbody): the exponents of the
+    base units in /Units, the factor to cgs (1: the code writes cgs / code units) and no
+    cosmological scaling."""
+    for base, e in zip(("U_L", "U_M", "U_t", "U_I", "U_T"), dims):
+        ds.attrs[f"{base} exponent"] = np.array([float(e)])
+    ds.attrs["a-scale exponent"] = np.array([0.0])
+    ds.attrs["h-scale exponent"] = np.array([0.0])
+    ds.attrs["Conversion factor to CGS (not including cosmological corrections)"] = np.array([1.0])
+    ds.attrs["Conversion factor to physical CGS (including cosmological corrections)"] = \
+        np.array([1.0])
+    ds.attrs["Value stored as physical"] = np.array([1], dtype=np.int32)
+    ds.attrs["Property can be converted to comoving"] = np.array([0], dtype=np.int32)
+    ds.attrs["Is Compressed"] = np.bool_(False)
+    ds.attrs["Description"] = np.bytes_(doc or ds.name)
 
 
 def _fsync_dir(directory: Path) -> None:
@@ -211,8 +291,11 @@ def read_snapshot(path: str | os.PathLike[str],
 def _read_open(p: Path, f: h5py.File, fields: tuple[str, ...]) -> tuple[ParticleState, SnapshotMeta]:
     hdr, gas, rst = (_group(p, f, g) for g in ("Header", "PartType0", "Restart"))
     n = int(np.asarray(_attr(p, hdr, "NumPart_ThisFile"))[0])
-    ndim = int(_attr(p, hdr, "Dimension"))
-    lo = np.asarray(_attr(p, hdr, "BoxOrigin"), dtype=np.float64).reshape(3)
+    ndim = int(np.asarray(_attr(p, hdr, "Dimension")).reshape(-1)[0])
+    origin = np.asarray(_attr(p, hdr, "BoxOrigin"), dtype=np.float64).reshape(3)
+    # files before the SWIFT layout: BoxOrigin was box_lo and Coordinates the code's own
+    lo = np.asarray(hdr.attrs["BoxLow"], dtype=np.float64).reshape(3) \
+        if "BoxLow" in hdr.attrs else origin
     if "BoxHigh" in hdr.attrs:
         hi = np.asarray(hdr.attrs["BoxHigh"], dtype=np.float64).reshape(3)
     else:  # a file from another tool: best we can do
@@ -222,12 +305,17 @@ def _read_open(p: Path, f: h5py.File, fields: tuple[str, ...]) -> tuple[Particle
     data: dict[str, np.ndarray] = {}
     for attr in dict.fromkeys([*BASE_FIELDS, *fields]):
         spec = field_spec(attr)
-        if spec.written and spec.required and spec.dataset not in gas:
+        if spec.written and spec.required and not any(
+                d in gas for d in (spec.dataset, *spec.aliases)):
             raise SnapshotError(f"{p}: dataset /PartType0/{spec.dataset} is missing")
     for name in gas:
         spec = by_dataset(name)
-        if spec is None:   # a dataset no declared field names (another tool's): left alone
+        if spec is None or spec.name in data:   # another tool's dataset, or an alias: skip
             continue
+        if name != spec.dataset and spec.dataset in gas:
+            name = spec.dataset
+        if name == "Coordinates" and "CodeCoordinates" in gas:
+            name = "CodeCoordinates"          # the exact values (Coordinates are shifted)
         arr = np.ascontiguousarray(gas[name][()])
         if arr.shape != (n, *spec.shape):
             raise SnapshotError(f"{p}: /PartType0/{name} has shape {arr.shape}, "
@@ -238,8 +326,10 @@ def _read_open(p: Path, f: h5py.File, fields: tuple[str, ...]) -> tuple[Particle
         data[spec.name] = arr.astype(spec.dtype, copy=False)
 
     extra = {k: _from_attr(v) for k, v in rst.attrs.items() if k not in _RESERVED_RESTART}
-    params = {k: str(_from_attr(v)) for k, v in f["Parameters"].attrs.items()} \
-        if "Parameters" in f else {}
+    params = {k: str(_from_attr(v)) for k, v in f["Parameters"].attrs.items()
+              if k not in _READER_PARAMETERS} if "Parameters" in f else {}
+    if "pos" in data and "CodeCoordinates" not in gas and "BoxLow" in hdr.attrs:
+        data["pos"] = data["pos"] + origin     # shifted coordinates only (another writer)
     state = ParticleState(
         **data, time=float(_attr(p, rst, "Time")), step=int(_attr(p, rst, "Step")),
         dt=float(_attr(p, rst, "Dt")), forces_valid=bool(_attr(p, rst, "ForcesValid")))
@@ -273,3 +363,31 @@ def latest_snapshot(directory: str | os.PathLike[str], prefix: str = "snapshot")
         if m and entry.is_file() and (best is None or int(m.group(1)) > best[0]):
             best = (int(m.group(1)), entry)
     return None if best is None else best[1]
+
+
+#: groups whose 1-element attributes yt's SWIFT frontend converts with float()/int(), which
+#: NumPy >= 2.4 refuses for arrays (swiftsimio, on the contrary, indexes them [0])
+_YT_SCALAR_GROUPS = ("Header", "Units", "InternalCodeUnits", "Policy", "Cosmology")
+
+
+def export_for_yt(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:
+    """A copy of snapshot ``path`` that yt's SWIFT frontend opens: the same datasets, the
+    1-element header and unit attributes as scalars.  Written atomically; returns its path
+    (default ``<name>_yt.hdf5`` beside the snapshot)."""
+    import shutil
+    src = Path(path)
+    read_snapshot(src)            # a clear error for anything that is not one of ours
+    dst = Path(out) if out is not None else src.with_name(f"{src.stem}_yt.hdf5")
+    tmp = dst.with_name(f".{dst.name}.tmp-{os.getpid()}")
+    try:
+        shutil.copyfile(src, tmp)
+        with h5py.File(tmp, "r+") as f:
+            for g in _YT_SCALAR_GROUPS:
+                for key, val in list(f[g].attrs.items()):
+                    if isinstance(val, np.ndarray) and val.shape == (1,):
+                        f[g].attrs[key] = val[0]
+        os.replace(tmp, dst)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return dst
