@@ -15,7 +15,7 @@ from pysph_iad.errors import PysphError
 from pysph_iad.studies import COMMANDS as STUDY_COMMANDS, command as study_command
 
 RUN_USAGE = """\
-python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT] [--max-steps K]
+python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT] [--max-steps K] [--ignore-memory]
                              (NAMELIST: a file, or a shipped scene's name, e.g. sedov)"""
 
 
@@ -35,6 +35,8 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=None, metavar="K",
                    help="stop after K steps (overrides &run max_steps)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--ignore-memory", action="store_true",
+                   help="run even if the estimated memory exceeds the available memory")
     return p
 
 
@@ -115,11 +117,15 @@ def _run(argv: list[str]) -> int:
     if shipped and not a.quiet:
         print(f"namelist: {path} (shipped)")
     cfg = load_config(path)
-    if a.threads is not None and a.threads < 0:
-        raise PysphError("--threads must be >= 0")
+    ncpu = os.cpu_count() or 1
+    if a.threads is not None and not 0 <= a.threads <= 4 * ncpu:
+        raise PysphError(f"--threads {a.threads}: must be between 0 (the OpenMP default) and "
+                         f"{4 * ncpu} (4 x the {ncpu} cores)")
+    if a.max_steps is not None and a.max_steps < 0:
+        raise PysphError(f"--max-steps {a.max_steps}: must be >= 0 (0: no limit)")
     from pysph_iad.driver import run
     run(cfg, output_dir=a.output, restart=a.restart, threads=a.threads, quiet=a.quiet,
-        max_steps=a.max_steps)
+        max_steps=a.max_steps or None, check_memory=not a.ignore_memory)
     return 0
 
 

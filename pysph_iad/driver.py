@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from pysph_iad.config import Config
+from pysph_iad.edges import check_memory, check_output_dir, remove_stale_temporaries
 from pysph_iad.loader import config_to_namelist_text
 from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
 from pysph_iad.errors import PysphError, RuntimeFailure
@@ -63,8 +64,10 @@ class RunResult:
 
 
 class Run:
-    def __init__(self, cfg: Config, output_dir: Path | None = None, quiet: bool = False) -> None:
+    def __init__(self, cfg: Config, output_dir: Path | None = None, quiet: bool = False,
+                 check_memory: bool = True) -> None:
         self.cfg = cfg
+        self.check_memory = check_memory
         self.outdir = Path(output_dir) if output_dir is not None else cfg.output_dir
         self.quiet = quiet
         self.step = Step.from_config(cfg)
@@ -94,8 +97,16 @@ class Run:
         cfg = self.cfg
         # the start state first: a missing or broken restart file must not leave an empty
         # output folder behind
+        if restart is None and self.check_memory:
+            check_memory(cfg)
         if restart is not None:
             state, meta = read_snapshot(restart, (*self.step.fields, *self.scene.fields))
+            if self.check_memory:
+                check_memory(cfg, state.n)
+        check_output_dir(self.outdir)            # before any work: a clear line, not a traceback
+        for stale in remove_stale_temporaries(self.outdir):
+            self.log(f"removed {stale.name}, left by a killed snapshot writer")
+        if restart is not None:
             snap_index = int(meta.meta.get("SnapshotIndex", 0)) + 1
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
             self.outdir.mkdir(parents=True, exist_ok=True)
@@ -208,10 +219,11 @@ def duration(seconds: float) -> str:
 
 
 def run(cfg: Config, output_dir: Path | None = None, restart: Path | None = None,
-        threads: int | None = None, quiet: bool = False, max_steps: int | None = None) -> RunResult:
+        threads: int | None = None, quiet: bool = False, max_steps: int | None = None,
+        check_memory: bool = True) -> RunResult:
     nthreads = threads if threads is not None else cfg.run.threads
     set_threads(nthreads)
-    return Run(cfg, output_dir, quiet).execute(restart, max_steps)
+    return Run(cfg, output_dir, quiet, check_memory).execute(restart, max_steps)
 
 
 def main_run(cfg: Config, **kw) -> int:

@@ -1,10 +1,11 @@
 """Run the shipped scenes, shortened, with this checkout and with another one (its own .venv),
-and compare the snapshots dataset by dataset, bit for bit.
+and compare the snapshots field by field, bit for bit.
 
 The check behind a refactoring's "results unchanged": each scene runs a few steps at a small
-size from the same namelist text in both checkouts, and every dataset of /PartType0 of the
-last snapshot is compared with np.array_equal (and, where not equal, the largest relative
-difference is printed).
+size from the same namelist text in both checkouts, and every particle field of the last
+snapshot, read through this checkout's reader (pysph_iad.io.snapshot.read_snapshot, which
+also reads the older layout: GADGET names, unshifted Coordinates), is compared bit for bit,
+with the time, step and next dt (where not equal, the largest relative difference is printed).
 
     .venv/bin/python scripts/compare_builds.py /path/to/other/checkout [--steps 6]
 """
@@ -17,8 +18,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-import h5py
 import numpy as np
+
+from pysph_iad.io.snapshot import read_snapshot
 
 ROOT = Path(__file__).resolve().parents[1]
 # (namelist, {key: value} substitutions that shrink it)
@@ -58,22 +60,21 @@ def main() -> int:
             nml = Path(tmp) / f"{name}.nml"
             nml.write_text(shrink((ROOT / "inputs" / file).read_text(), subs))
             snaps = [run(c, nml, Path(tmp) / f"{name}_{i}", a.steps) for i, c in enumerate((ROOT, a.other))]
-            with h5py.File(snaps[0]) as f0, h5py.File(snaps[1]) as f1:
-                g0, g1 = f0["PartType0"], f1["PartType0"]
-                lines = []
-                for key in sorted(set(g0) | set(g1)):
-                    if key not in g0 or key not in g1:
-                        lines.append(f"{key}: only in {'this' if key in g0 else 'the other'}")
-                        continue
-                    x, y = g0[key][()], g1[key][()]
-                    if not np.array_equal(x, y):
-                        scale = max(float(np.abs(y).max()), 1e-300)
-                        lines.append(f"{key}: max |diff| / max |value| = "
-                                     f"{float(np.abs(x.astype(float) - y).max()) / scale:.2e}")
-                same_t = f0["Header"].attrs["Time"] == f1["Header"].attrs["Time"]
-                ndata = len(g0)
+            (s0, m0), (s1, m1) = (read_snapshot(p) for p in snaps)
+            lines = []
+            for key in sorted(set(s0.field_names) | set(s1.field_names)):
+                if key not in s0.field_names or key not in s1.field_names:
+                    lines.append(f"{key}: only in {'this' if key in s0.field_names else 'the other'}")
+                    continue
+                x, y = getattr(s0, key), getattr(s1, key)
+                if x.dtype != y.dtype or x.tobytes() != y.tobytes():
+                    scale = max(float(np.abs(y).max()), 1e-300)
+                    lines.append(f"{key}: max |diff| / max |value| = "
+                                 f"{float(np.abs(x.astype(float) - y).max()) / scale:.2e}")
+            same_t = (m0.time, m0.step, m0.dt) == (m1.time, m1.step, m1.dt)
+            ndata = len(s0.field_names)
             differ += bool(lines) or not same_t
-            print(f"{name}: {snaps[0].name}, {ndata} datasets: "
+            print(f"{name}: {snaps[0].name}, {ndata} fields: "
                   + ("bit-identical" if not lines and same_t else "; ".join(lines) or "times differ"))
     return 1 if differ else 0
 
