@@ -71,6 +71,17 @@ class SphConfig:
     h_tol: float = param(1e-5, doc="Relative tolerance of the Newton-Raphson solve for h.", min=0,
                          min_exclusive=True, max=0.1)
     ntab: int = param(20000, doc="Number of points of the kernel table.", min=1000, max=1000000)
+    h_max: float = param(0.0, min=0, units="code length",
+        doc="Largest smoothing length (0: the largest side of the box on an open box); a "
+        "particle with too few neighbours even there keeps h = h_max and is counted "
+        "(diagnostics.csv h_max_hits). Periodic boxes are also bound by 2h < L/2.")
+    omega_min: float = param(0.2, min=0, min_exclusive=True, max=1,
+        doc="Floor of the grad-h term Omega (it divides the pressure force): an isolated "
+        "particle or a tiny group has Omega near 0; counted in omega_min_hits.")
+    iad_min_neigh: int = param(8, min=1,
+        doc="Fewest neighbours (within 2h, itself included) with which a particle uses the IAD "
+        "tensor; with fewer it falls back to the vector scheme (counted in iad_fallback and "
+        "iad_min_neigh_hits).")
 
 
 @dataclass(frozen=True, kw_only=True)

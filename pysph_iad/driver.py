@@ -129,7 +129,7 @@ class Run:
             report = self.step.compute(state)
             state.dt = report.dt
             self.criterion = report.dt_criterion
-            diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0)
+            diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0, _bounds(report))
             monitor.append(state)
             self.write(state, snap_index)
             snap_index += 1
@@ -167,7 +167,7 @@ class Run:
             steps += 1
             self.criterion = report.dt_criterion
             wall = time.perf_counter() - t_wall0
-            diag.append(state, dt, why, report.n_fallback, wall)
+            diag.append(state, dt, why, report.n_fallback, wall, _bounds(report))
             monitor.append(state)
             if state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12):
                 self.write(state, snap_index)
@@ -203,6 +203,10 @@ class Run:
         raise RuntimeFailure(f"run stopped: step {state.step + 1} (from t = {state.time:.6g}) failed: "
                              f"{why}. The last good state (step {state.step}) is in {path}; "
                              f"to go on from it once the cause is fixed, run with --restart {path}")
+
+
+def _bounds(report) -> dict[str, int]:
+    return {k: getattr(report, k, 0) for k in ("h_max_hits", "omega_min_hits", "iad_min_neigh_hits")}
 
 
 def duration(seconds: float) -> str:

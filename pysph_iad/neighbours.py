@@ -69,6 +69,8 @@ class NeighbourSearch:
 
     def __init__(self, kernel: Kernel, domain: Domain, eta: float, h_tol: float) -> None:
         self.kernel, self.domain, self.eta, self.h_tol = kernel, domain, float(eta), float(h_tol)
+        #: a bound on h beyond the periodic box's (&sph h_max), inf for none
+        self.h_cap = np.inf
         self._n = -1
         self._nlist = np.zeros(0, dtype=np.int32)
         self.nnode = 0
@@ -113,6 +115,11 @@ class NeighbourSearch:
         return perm
 
     # --- density and h --------------------------------------------------------------------
+    @property
+    def hmax(self) -> float:
+        """The largest h the solve may reach: the periodic box's bound and h_cap."""
+        return min(self.domain.hmax(), self.h_cap)
+
     def density(self, state: ParticleState, use_lists: bool = False) -> int:
         """rho, h, Omega; with use_lists the candidates come from the superset lists built by
         lists(slack=SLACK) with the previous h. Returns the number of failures;
@@ -123,7 +130,7 @@ class NeighbourSearch:
             self.domain.ndim, state.pos.T, state.mass, state.h, state.rho, state.omega,
             state.nneigh, self.nnode, self.node_lo, self.node_hi, self.node_start, self.node_end,
             self.node_child, self.domain.boxsize, self.domain.periodic, self.kernel.table, self.eta,
-            self.h_tol, self.domain.hmax(), int(use_lists),
+            self.h_tol, self.hmax, int(use_lists),
             self.noff, self.nnb, self._nlist if self._nlist.size else np.zeros(1, np.int32), SLACK)
         self.hratio_max = float(ratio)
         return int(nfail)

@@ -65,6 +65,11 @@ class ForceReport:
     nneigh_max: int
     pairs: int
     timings: dict[str, float] = field(default_factory=dict)
+    #: particles held at a bound this evaluation: h at h_max, Omega at omega_min, IAD tensor
+    #: refused for too few neighbours
+    h_max_hits: int = 0
+    omega_min_hits: int = 0
+    iad_min_neigh_hits: int = 0
 
 
 @dataclass
@@ -84,7 +89,8 @@ class Step:
     """The geometry and the terms of a run; built from its configuration by :meth:`from_config`."""
 
     def __init__(self, kernel: Kernel, domain: Domain, gradient: GradientScheme, nb: float,
-                 h_tol: float, eos: EquationOfState, terms: list[Term]) -> None:
+                 h_tol: float, eos: EquationOfState, terms: list[Term], h_max: float = 0.0,
+                 omega_min: float = 0.2, iad_min_neigh: int = 8) -> None:
         setters = [i for i, term in enumerate(terms) if term.sets_rates]
         if setters and setters != [0]:
             raise ValueError("a term that assigns the rates (hydro) must be the first and only such term")
@@ -92,6 +98,12 @@ class Step:
         self.nb = float(nb)
         self.eta = eta_from_nb(nb, domain.ndim)
         self.search = NeighbourSearch(kernel, domain, self.eta, h_tol)
+        if h_max > 0:
+            self.search.h_cap = float(h_max)
+        elif domain.is_open:      # else h runs away for an isolated particle (no bound at all)
+            self.search.h_cap = float(np.max(domain.boxsize[:domain.ndim]))
+        self.omega_min = float(omega_min)
+        self.iad_min_neigh = int(iad_min_neigh)
         self.terms = list(terms)
         self.cij = np.zeros((0, 6)).T
         self.dt_part = np.zeros(0)
@@ -119,7 +131,8 @@ class Step:
         if cfg.conduction.enabled:
             terms.append(Conduction.from_config(cfg))
         return cls(kernel, domain, GradientScheme(sph.scheme, sph.beta0, sph.iad_cond_min),
-                   sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms)
+                   sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms, h_max=sph.h_max,
+                   omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh)
 
     # --- what the terms need -----------------------------------------------------------------
     @property
@@ -149,11 +162,23 @@ class Step:
             state.iad_fallback[:] = 0
             return 0
         s, d = self.search, self.domain
-        return int(_core.iad_coefficients(
+        nfall = int(_core.iad_coefficients(
             d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
             d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
             self.gradient.beta0, self.gradient.iad_cond_min, int(filter_lists), self.cij,
             state.iad_fallback))
+        if self.gradient.scheme in ("iad0", "hybrid"):
+            # too few neighbours for the tensor (a tiny group): the vector form, as a fall-back
+            few = (state.nneigh < self.iad_min_neigh) & (state.iad_fallback == 0)
+            if few.any():
+                h = state.h[few]
+                self.cij[0:3, few] = 1.0 / (self.kernel.tau_coef * h**2)
+                self.cij[3:6, few] = 0.0
+                if d.ndim == 2:
+                    self.cij[2, few] = 0.0
+                state.iad_fallback[few] = 1
+                nfall += int(few.sum())
+        return nfall
 
     def _geometry(self, state: ParticleState, t: dict[str, float]) -> bool:
         """Tree (the state put in its order), superset lists, density and h, exact lists."""
@@ -166,10 +191,12 @@ class Step:
         t["lists"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         nfail = s.density(state, use_lists=True)
+        # Omega divides the pressure force: near 0 for an isolated particle or a tiny group
+        np.maximum(state.omega, self.omega_min, out=state.omega)
         t["density"] = time.perf_counter() - t0
         if nfail:
             raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
-                                 f"(h limited to {self.domain.hmax():.3g} by the periodic box?)")
+                                 f"(h limited to {self.search.hmax:.3g} by the periodic box?)")
         t0 = time.perf_counter()
         exact = False
         if s.hratio_max > SLACK:
@@ -250,7 +277,20 @@ class Step:
         nn = state.nneigh
         return ForceReport(dt=limit.dt, dt_criterion=limit.criterion, n_fallback=nfall,
                            nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()),
-                           nneigh_max=int(nn.max()), pairs=self.search.pairs, timings=t)
+                           nneigh_max=int(nn.max()), pairs=self.search.pairs, timings=t,
+                           **self.bound_hits(state))
+
+    def bound_hits(self, state: ParticleState) -> dict[str, int]:
+        """How many particles sit at each bound: h at h_max (the solve stops within h_tol of
+        it), Omega at omega_min, fewer neighbours than the IAD tensor needs."""
+        cap = self.search.h_cap
+        hits = int(np.count_nonzero(state.h >= cap * (1.0 - 2.0 * self.search.h_tol))) \
+            if np.isfinite(cap) else 0
+        few = 0
+        if self.gradient.scheme in ("iad0", "hybrid"):
+            few = int(np.count_nonzero(state.nneigh < self.iad_min_neigh))
+        return {"h_max_hits": hits, "omega_min_hits": int(np.count_nonzero(state.omega <= self.omega_min)),
+                "iad_min_neigh_hits": few}
 
     def timestep(self, state: ParticleState, geo: Geometry | None = None) -> TimestepLimit:
         """The smallest of the terms' limits (per particle in ``self.dt_part``); with no

@@ -73,6 +73,12 @@ def main() -> int:
                                  f"{float(np.abs(x.astype(float) - y).max()) / scale:.2e}")
             same_t = (m0.time, m0.step, m0.dt) == (m1.time, m1.step, m1.dt)
             ndata = len(s0.field_names)
+            # the bounds on h, Omega and the IAD tensor must not act in a shipped scene
+            from pysph_iad.io.diagnostics import BOUND_COLUMNS, read_diagnostics
+            diag = read_diagnostics(snaps[0].parent / "diagnostics.csv")
+            hits = {c: int(diag[c].max()) for c in BOUND_COLUMNS if diag[c].size and diag[c].max() > 0}
+            if hits:
+                lines.append(f"bounds hit in this checkout: {hits}")
             differ += bool(lines) or not same_t
             print(f"{name}: {snaps[0].name}, {ndata} fields: "
                   + ("bit-identical" if not lines and same_t else "; ".join(lines) or "times differ"))

@@ -10,7 +10,10 @@ from pysph_iad.state import ParticleState
 
 COLUMNS = ("step", "time", "dt", "dt_criterion", "e_kin", "e_int", "e_pot", "e_tot", "px", "py", "pz",
            "lx", "ly", "lz", "com_x", "com_y", "com_z", "nneigh_min", "nneigh_mean",
-           "nneigh_max", "iad_fallback", "wall")
+           "nneigh_max", "iad_fallback", "wall",
+           # particles held at a bound (&sph h_max, omega_min, iad_min_neigh): 0 in a normal run
+           "h_max_hits", "omega_min_hits", "iad_min_neigh_hits")
+BOUND_COLUMNS = COLUMNS[-3:]
 
 
 def conserved(state: ParticleState) -> dict[str, float]:
@@ -58,12 +61,14 @@ class DiagnosticsFile(SeriesFile):
     def __init__(self, path: Path, restart_step: int | None = None) -> None:
         super().__init__(path, COLUMNS, restart_step)
 
-    def append(self, state: ParticleState, dt: float, criterion: str, n_fallback: int, wall: float) -> dict[str, float]:
+    def append(self, state: ParticleState, dt: float, criterion: str, n_fallback: int, wall: float,
+               bounds: dict[str, int] | None = None) -> dict[str, float]:
         row: dict[str, object] = {"step": state.step, "time": state.time, "dt": dt, "dt_criterion": criterion}
         row.update(conserved(state))
         nn = state.nneigh
         row.update(nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()), nneigh_max=int(nn.max()),
                    iad_fallback=n_fallback, wall=wall)
+        row.update({c: (bounds or {}).get(c, 0) for c in BOUND_COLUMNS})
         self.write_row(row)
         return row  # type: ignore[return-value]
 
@@ -92,5 +97,8 @@ def read_diagnostics(path: Path) -> dict[str, np.ndarray]:
     d = read_series(path)
     if "e_pot" not in d:  # files from before self-gravity had no e_pot column
         d["e_pot"] = np.zeros(d["step"].size)
+    for c in BOUND_COLUMNS:     # files from before the bounds
+        if c not in d:
+            d[c] = np.zeros(d["step"].size)
     d["dt_criterion"] = d["dt_criterion"].astype(str)
     return {c: d[c] for c in COLUMNS}
