@@ -111,3 +111,19 @@ def test_killed_writers_temporaries_are_removed(tmp_path: Path, nml: Path) -> No
     assert not stale.exists()
     assert "left by a killed snapshot writer" in p.stdout
     assert not list(out.glob(".*tmp-*"))
+
+
+def test_immutable_output_folder(tmp_path: Path, nml: Path) -> None:
+    """chattr +i stops even root; skipped where the filesystem or the user cannot set it."""
+    import shutil
+    imm = tmp_path / "immutable"
+    imm.mkdir()
+    if shutil.which("chattr") is None or subprocess.run(["chattr", "+i", str(imm)],
+                                                        capture_output=True).returncode:
+        pytest.skip("chattr +i is not available here")
+    try:
+        refused(cli(tmp_path, nml, "--output", imm, "--max-steps", "1"),
+                "output folder", "Operation not permitted")
+        assert list(imm.iterdir()) == []
+    finally:
+        subprocess.run(["chattr", "-i", str(imm)], check=False)

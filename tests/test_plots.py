@@ -123,7 +123,7 @@ def write_csv(path: Path, nrows: int = 60) -> Path:
                    "nneigh_min": 80 + i % 5, "nneigh_mean": 100.0, "nneigh_max": 120 - i % 4,
                    "iad_fallback": i // 20, "wall": 0.1 * i}
             row["e_tot"] = row["e_kin"] + row["e_int"]
-            w.writerow([row[c] for c in COLUMNS])
+            w.writerow([row.get(c, 0) for c in COLUMNS])  # bound hits: 0
     return path
 
 
