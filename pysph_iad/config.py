@@ -79,9 +79,9 @@ class SphConfig:
         doc="Floor of the grad-h term Omega (it divides the pressure force): an isolated "
         "particle or a tiny group has Omega near 0; counted in omega_min_hits.")
     iad_min_neigh: int = param(8, min=1,
-        doc="Fewest neighbours (within 2h, itself included) with which a particle uses the IAD "
-        "tensor; with fewer it falls back to the vector scheme (counted in iad_fallback and "
-        "iad_min_neigh_hits).")
+        doc="Fewest particles (itself and its neighbours r < 2 max(h_a, h_b), the list the "
+        "tensor is summed over) with which a particle uses the IAD tensor; with fewer it falls "
+        "back to the vector scheme (counted in iad_fallback and iad_min_neigh_hits).")
 
 
 @dataclass(frozen=True, kw_only=True)

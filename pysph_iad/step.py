@@ -168,8 +168,10 @@ class Step:
             self.gradient.beta0, self.gradient.iad_cond_min, int(filter_lists), self.cij,
             state.iad_fallback))
         if self.gradient.scheme in ("iad0", "hybrid"):
-            # too few neighbours for the tensor (a tiny group): the vector form, as a fall-back
-            few = (state.nneigh < self.iad_min_neigh) & (state.iad_fallback == 0)
+            # too few neighbours for the tensor (a tiny group): the vector form, as a fall-back.
+            # The count is that of the (now exact) symmetric lists the tensor is summed over:
+            # it exists whether or not this set's h came from the density solve
+            few = (s.nnb + 1 < self.iad_min_neigh) & (state.iad_fallback == 0)   # +1: itself
             if few.any():
                 h = state.h[few]
                 self.cij[0:3, few] = 1.0 / (self.kernel.tau_coef * h**2)
@@ -282,13 +284,13 @@ class Step:
 
     def bound_hits(self, state: ParticleState) -> dict[str, int]:
         """How many particles sit at each bound: h at h_max (the solve stops within h_tol of
-        it), Omega at omega_min, fewer neighbours than the IAD tensor needs."""
+        it), Omega at omega_min, fewer (symmetric) neighbours than the IAD tensor needs."""
         cap = self.search.h_cap
         hits = int(np.count_nonzero(state.h >= cap * (1.0 - 2.0 * self.search.h_tol))) \
             if np.isfinite(cap) else 0
         few = 0
-        if self.gradient.scheme in ("iad0", "hybrid"):
-            few = int(np.count_nonzero(state.nneigh < self.iad_min_neigh))
+        if self.gradient.scheme in ("iad0", "hybrid") and self.search.nnb.shape == (state.n,):
+            few = int(np.count_nonzero(self.search.nnb + 1 < self.iad_min_neigh))
         return {"h_max_hits": hits, "omega_min_hits": int(np.count_nonzero(state.omega <= self.omega_min)),
                 "iad_min_neigh_hits": few}
 
