@@ -11,7 +11,7 @@
 ! constants; named_constants returns them to Python.
 
 subroutine named_constants(scheme_std, scheme_iad0, scheme_vector, scheme_hybrid, eos_ideal, &
-                           eos_polytrope, kernel_sinc, kernel_m4)
+                           eos_polytrope, kernel_sinc, kernel_m4, eos_table)
   ! The ids of sph_kinds, so that the Python side derives its name -> id tables (the
   ! `scheme`, `kind` and kernel `kind` arguments below) from the Fortran instead of repeating
   ! the numbers.
@@ -19,10 +19,10 @@ subroutine named_constants(scheme_std, scheme_iad0, scheme_vector, scheme_hybrid
   use sph_kinds, only: id_std => SCHEME_STD, id_iad0 => SCHEME_IAD0, &
                        id_vector => SCHEME_IAD0_VECTOR, id_hybrid => SCHEME_HYBRID, &
                        id_ideal => EOS_IDEAL, id_polytrope => EOS_POLYTROPE, &
-                       id_sinc => KERNEL_SINC, id_m4 => KERNEL_M4
+                       id_sinc => KERNEL_SINC, id_m4 => KERNEL_M4, id_table => EOS_TABLE
   implicit none
   integer, intent(out) :: scheme_std, scheme_iad0, scheme_vector, scheme_hybrid
-  integer, intent(out) :: eos_ideal, eos_polytrope, kernel_sinc, kernel_m4
+  integer, intent(out) :: eos_ideal, eos_polytrope, kernel_sinc, kernel_m4, eos_table
   scheme_std = id_std
   scheme_iad0 = id_iad0
   scheme_vector = id_vector
@@ -31,6 +31,7 @@ subroutine named_constants(scheme_std, scheme_iad0, scheme_vector, scheme_hybrid
   eos_polytrope = id_polytrope
   kernel_sinc = id_sinc
   kernel_m4 = id_m4
+  eos_table = id_table
 end subroutine named_constants
 
 subroutine omp_threads(nset, nmax)
@@ -203,6 +204,25 @@ subroutine eos(kind, params, n, rho, u, pres, cs, nbad)
   integer, intent(out) :: nbad
   call eos_update(kind, params, n, rho, u, pres, cs, nbad)
 end subroutine eos
+
+subroutine eos_table(n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, logpress, &
+                     logenergy, logcs2, energy_shift, nbad, nclamp)
+  ! The tabulated EOS (kind 'table'): P, T and c_s from rho, u, Ye and the previous T (the
+  ! guess of the u -> T inversion; <= 0: none). rho in g/cm^3, u in erg/g, T in K, P in
+  ! dyn/cm^2, c_s in cm/s; the table (pysph_iad.eos_table.EosTable: uniform axes log10 rho,
+  ! log10 T[MeV], Ye; logpress, logenergy, log10 cs2 as Fortran (nr, nt, ny)) is passed in
+  ! on every call. nclamp = particles clamped to the table's edge in (rho, T, Ye).
+  use sph_eos, only: eos_table_update
+  implicit none
+  integer, intent(in) :: n, nr, nt, ny
+  real(8), intent(in) :: rho(n), u(n), ye(n), logrho(nr), logtemp(nt), yeax(ny)
+  real(8), intent(in) :: logpress(nr, nt, ny), logenergy(nr, nt, ny), logcs2(nr, nt, ny), energy_shift
+  real(8), intent(inout) :: temp(n), pres(n), cs(n)
+  integer, intent(out) :: nbad
+  integer, intent(inout) :: nclamp(3)
+  call eos_table_update(n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, logpress, &
+                        logenergy, logcs2, energy_shift, nbad, nclamp)
+end subroutine eos_table
 
 subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nl, nlist, boxsize, &
                   periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax)

@@ -16,8 +16,9 @@ module sph_kinds
   !> IAD0 vector form (c = delta/tau^a, eq. 17); hybrid (tensor or vector per particle, eq. 18)
   integer, parameter, public :: SCHEME_STD = 1, SCHEME_IAD0 = 2, SCHEME_IAD0_VECTOR = 3, &
                                 SCHEME_HYBRID = 4
-  !> equations of state: ideal gas P = (gamma - 1) rho u; polytrope P = K rho^gamma
-  integer, parameter, public :: EOS_IDEAL = 1, EOS_POLYTROPE = 2
+  !> equations of state: ideal gas P = (gamma - 1) rho u; polytrope P = K rho^gamma; a table
+  !> in the stellarcollapse.org format (sph_eos's eos_table_update, the table passed in)
+  integer, parameter, public :: EOS_IDEAL = 1, EOS_POLYTROPE = 2, EOS_TABLE = 3
   !> kernels: harmonic (sinc) of any index; cubic spline M4
   integer, parameter, public :: KERNEL_SINC = 1, KERNEL_M4 = 2
 end module sph_kinds

@@ -94,17 +94,27 @@ class ViscosityConfig:
 @dataclass(frozen=True, kw_only=True)
 class EosConfig:
     """Equation of state."""
-    kind: str = param("ideal", choices=("ideal", "polytrope"),
+    kind: str = param("ideal", choices=("ideal", "polytrope", "table"),
                       doc="Equation of state: 'ideal' gas, P = (gamma - 1) rho u (u evolves); "
                       "'polytrope', P = K rho^gamma with K = k_polytrope (barotropic: u = P/((gamma - 1) rho) follows "
-                      "rho, and viscous heating is not kept).")
-    gamma: float = param(5.0 / 3.0, doc="Adiabatic index.", min=1, min_exclusive=True)
+                      "rho, and viscous heating is not kept); 'table', a stellarcollapse.org "
+                      "HDF5 table (key table; cgs units; per-particle Ye and T).")
+    gamma: float = param(5.0 / 3.0, doc="Adiabatic index (unused by 'table').", min=1,
+                         min_exclusive=True)
     k_polytrope: float = param(0.0, doc="Polytropic constant K of kind = 'polytrope' (unused by 'ideal').",
                      units="P / rho^gamma", min=0)
+    table: str = param("", is_path=True,
+                       doc="The EOS table of kind = 'table': an HDF5 file in the "
+                       "stellarcollapse.org format (LS220, SFHo, ...), checked before the run.")
+    ye_init: float = param(0.5, min=0, max=1,
+                           doc="Electron fraction Ye given to every particle at set-up "
+                           "(kind = 'table'; a restart reads Ye from the snapshot).")
 
     def cross_check(self) -> list[tuple[str, str]]:
         if self.kind == "polytrope" and not self.k_polytrope > 0:
             return [("k_polytrope", "must be > 0 when kind = 'polytrope' (the pressure is K rho^gamma)")]
+        if self.kind == "table" and not self.table:
+            return [("table", "must name the table file when kind = 'table'")]
         return []
 
 

@@ -6,27 +6,39 @@ from dataclasses import dataclass
 import numpy as np
 
 from pysph_iad import _core
+from pysph_iad.eos_table import EosTable, read_table
 from pysph_iad.errors import RuntimeFailure
+from pysph_iad.fields import EOS_TABLE_FIELDS
 from pysph_iad.kinds import EOS_IDS
 from pysph_iad.state import ParticleState
+
+#: the counts of particles clamped to a table's edge, per axis (diagnostics.csv columns)
+CLAMP_KEYS = ("eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye")
 
 
 @dataclass(frozen=True)
 class EquationOfState:
     """``kind`` is a name of :data:`pysph_iad.kinds.EOS_IDS`; ``gamma`` and ``k_polytrope`` its
-    parameters (K is used by 'polytrope' only)."""
+    parameters (K is used by 'polytrope' only); ``table`` the table of kind 'table' (read and
+    checked by :func:`pysph_iad.eos_table.read_table`) and ``ye_init`` the Ye a new state gets."""
 
     kind: str
     gamma: float
     k_polytrope: float = 0.0
+    table: EosTable | None = None
+    ye_init: float = 0.5
 
     def __post_init__(self) -> None:
         if self.kind not in EOS_IDS:
             raise ValueError(f"unknown equation of state {self.kind!r}; choose from {sorted(EOS_IDS)}")
+        if (self.kind == "table") != (self.table is not None):
+            raise ValueError("kind 'table' needs a table, and only it takes one")
 
     @classmethod
     def from_config(cls, cfg) -> "EquationOfState":
-        return cls(cfg.eos.kind, cfg.eos.gamma, cfg.eos.k_polytrope)
+        e = cfg.eos
+        table = read_table(e.table) if e.kind == "table" else None
+        return cls(e.kind, e.gamma, e.k_polytrope, table, e.ye_init)
 
     @property
     def barotropic(self) -> bool:
@@ -34,14 +46,36 @@ class EquationOfState:
         energy dissipated by the artificial viscosity leaves the books."""
         return self.kind == "polytrope"
 
-    def update(self, state: ParticleState, u: np.ndarray) -> None:
-        """Pressure and sound speed from rho and ``u`` (the state's u or its predicted value;
-        a barotropic EOS overwrites ``u`` with u(rho)). Raises RuntimeFailure on a negative or
-        NaN density or energy, naming the first such particle."""
-        params = np.array([self.gamma, self.k_polytrope, 0.0, 0.0])
-        nbad = int(_core.eos(EOS_IDS[self.kind], params, state.rho, u, state.pressure, state.cs))
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The per-particle fields this EOS needs beyond the base set (Ye and T for a table)."""
+        return EOS_TABLE_FIELDS if self.kind == "table" else ()
+
+    def initialise(self, state: ParticleState, new: tuple[str, ...]) -> None:
+        """Give fields just allocated for this EOS their starting values (Ye = ye_init)."""
+        if "ye" in new:
+            state.ye[:] = self.ye_init
+
+    def update(self, state: ParticleState, u: np.ndarray) -> dict[str, int]:
+        """Pressure and sound speed (and T, for a table) from rho and ``u`` (the state's u or
+        its predicted value; a barotropic EOS overwrites ``u`` with u(rho)). Returns the
+        numbers of particles held at a table's edge (:data:`CLAMP_KEYS`; zeros for the
+        analytic kinds). Raises RuntimeFailure on a negative or NaN density or energy (or a
+        NaN Ye), naming the first such particle."""
+        if self.table is not None:
+            clamp = np.zeros(3, dtype=np.int32)
+            nbad = int(_core.eos_table(state.rho, u, state.ye, state.temp, state.pressure, state.cs,
+                                       *self.table.args(), clamp))
+            ok = (state.rho > 0) & (u >= 0) & np.isfinite(state.ye)
+        else:
+            params = np.array([self.gamma, self.k_polytrope, 0.0, 0.0])
+            nbad = int(_core.eos(EOS_IDS[self.kind], params, state.rho, u, state.pressure, state.cs))
+            clamp = np.zeros(3, dtype=np.int32)
+            ok = None
         if nbad:
-            bad = np.flatnonzero(~((state.rho > 0) & (u >= 0)))
+            ok = (state.rho > 0) & (u >= 0) if ok is None else ok
+            bad = np.flatnonzero(~ok)
             raise RuntimeFailure(f"{nbad} particles have negative or NaN density or internal energy "
                                  f"(first id {int(state.ids[bad[0]])}: rho={state.rho[bad[0]]:.3g}, "
                                  f"u={u[bad[0]]:.3g})")
+        return dict(zip(CLAMP_KEYS, (int(c) for c in clamp)))

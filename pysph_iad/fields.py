@@ -121,6 +121,7 @@ LENGTH, MASS, VELOCITY = (1, 0, 0, 0, 0), (0, 1, 0, 0, 0), (1, 0, -1, 0, 0)
 ACCELERATION, DENSITY = (1, 0, -2, 0, 0), (-3, 1, 0, 0, 0)
 SPECIFIC_ENERGY, SPECIFIC_POWER = (2, 0, -2, 0, 0), (2, 0, -3, 0, 0)
 PRESSURE = (-1, 1, -2, 0, 0)
+TEMPERATURE = (0, 0, 0, 0, 1)
 #: The fields every state has, in the order snapshots list them.
 BASE_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
     Field("pos", np.float64, _V, "evolved", "Coordinates", "length", dims=LENGTH, doc="coordinates (z = 0 in 2D)"),
@@ -160,3 +161,13 @@ BASE_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
 ))
 #: What a new state needs from its maker; everything else starts at its fill value.
 GIVEN_FIELDS = ("pos", "vel", "mass", "u", "h", "ids")
+#: The fields of a tabulated EOS (``&eos kind = 'table'``): a run carries them only then. Ye is
+#: advected with the particle (no source term here) and a restart needs it; T is the last
+#: inversion's result and the next one's first guess (kept across steps, and restarted so that
+#: a restart's first inversion starts from the same guess).
+EOS_TABLE_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("ye", np.float64, _S, "evolved", "ElectronFractions", "",
+          doc="electron fraction Ye (tabulated EOS only; set from &eos ye_init at set-up)"),
+    Field("temp", np.float64, _S, "restart", "Temperatures", "K", kept=True, dims=TEMPERATURE,
+          doc="temperature from the tabulated EOS's u -> T inversion (0: not yet computed)"),
+))

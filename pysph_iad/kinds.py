@@ -12,9 +12,9 @@ from pysph_iad import _core
 
 def _tables() -> tuple[Mapping[str, int], Mapping[str, int], Mapping[str, int]]:
     c = _core.named_constants()
-    std, iad0, vector, hybrid, ideal, polytrope, sinc, m4 = (int(x) for x in c)
+    std, iad0, vector, hybrid, ideal, polytrope, sinc, m4, table = (int(x) for x in c)
     return (MappingProxyType({"std": std, "iad0": iad0, "iad0_vector": vector, "hybrid": hybrid}),
-            MappingProxyType({"ideal": ideal, "polytrope": polytrope}),
+            MappingProxyType({"ideal": ideal, "polytrope": polytrope, "table": table}),
             MappingProxyType({"sinc": sinc, "m4": m4}))
 
 

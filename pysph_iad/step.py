@@ -70,6 +70,10 @@ class ForceReport:
     h_max_hits: int = 0
     omega_min_hits: int = 0
     iad_min_neigh_hits: int = 0
+    #: particles a tabulated EOS held at its table's edge this evaluation, per axis
+    eos_clamp_rho: int = 0
+    eos_clamp_temp: int = 0
+    eos_clamp_ye: int = 0
 
 
 @dataclass
@@ -108,6 +112,7 @@ class Step:
         self.cij = np.zeros((0, 6)).T
         self.dt_part = np.zeros(0)
         self._kept: _KeptGeometry | None = None
+        self.eos_clamps: dict[str, int] = {}
 
     @classmethod
     def from_config(cls, cfg) -> "Step":
@@ -137,8 +142,9 @@ class Step:
     # --- what the terms need -----------------------------------------------------------------
     @property
     def fields(self) -> tuple[str, ...]:
-        """Fields beyond the base set that the terms need."""
-        return tuple(dict.fromkeys(f for term in self.terms for f in term.fields))
+        """Fields beyond the base set that the terms and the EOS need."""
+        return tuple(dict.fromkeys([*(f for term in self.terms for f in term.fields),
+                                    *self.eos.fields]))
 
     @property
     def moves_particles(self) -> bool:
@@ -235,7 +241,7 @@ class Step:
 
     def _eos(self, state: ParticleState, t: dict[str, float]) -> None:
         t0 = time.perf_counter()
-        self.eos.update(state, state.u_pred)
+        self.eos_clamps = self.eos.update(state, state.u_pred)
         t["eos"] = time.perf_counter() - t0
 
     # --- the whole evaluation -----------------------------------------------------------
@@ -244,7 +250,9 @@ class Step:
         with ``state.vel_pred`` and ``state.u_pred``: the integrator's predicted values when
         ``predicted``, else (a state at rest in time: set-up, restart, relaxation) copies of
         vel and u. Puts the state in tree order. Raises RuntimeFailure on an unphysical state."""
+        new = tuple(f for f in self.eos.fields if not state.has(f))
         state.ensure_fields(self.fields)
+        self.eos.initialise(state, new)
         if not predicted:
             state.vel_pred[:] = state.vel
             state.u_pred[:] = state.u
@@ -278,7 +286,7 @@ class Step:
         return ForceReport(dt=limit.dt, dt_criterion=limit.criterion, n_fallback=nfall,
                            nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()),
                            nneigh_max=int(nn.max()), pairs=self.search.pairs, timings=t,
-                           **self.bound_hits(state))
+                           **self.bound_hits(state), **self.eos_clamps)
 
     def bound_hits(self, state: ParticleState) -> dict[str, int]:
         """How many particles sit at each bound: h at h_max (the solve stops within h_tol of

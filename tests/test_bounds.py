@@ -79,5 +79,5 @@ def test_diagnostics_have_the_bound_columns(tmp_path: Path) -> None:
     run(cfg, output_dir=tmp_path, max_steps=1, quiet=True)
     d = read_diagnostics(tmp_path / "diagnostics.csv")
     assert COLUMNS[:22][-1] == "wall"                  # the old columns keep their order
-    assert COLUMNS[22:] == ("h_max_hits", "omega_min_hits", "iad_min_neigh_hits")
+    assert COLUMNS[22:25] == ("h_max_hits", "omega_min_hits", "iad_min_neigh_hits")
     assert d["h_max_hits"].shape == d["step"].shape

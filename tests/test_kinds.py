@@ -19,8 +19,8 @@ def test_namelist_choices_are_the_fortran_kinds() -> None:
 
 
 def test_ids_come_from_the_fortran() -> None:
-    std, iad0, vector, hybrid, ideal, polytrope, sinc, m4 = (int(x) for x in _core.named_constants())
+    std, iad0, vector, hybrid, ideal, polytrope, sinc, m4, table = (int(x) for x in _core.named_constants())
     assert dict(kinds.SCHEME_IDS) == {"std": std, "iad0": iad0, "iad0_vector": vector, "hybrid": hybrid}
-    assert dict(kinds.EOS_IDS) == {"ideal": ideal, "polytrope": polytrope}
+    assert dict(kinds.EOS_IDS) == {"ideal": ideal, "polytrope": polytrope, "table": table}
     assert dict(kinds.KERNEL_IDS) == {"sinc": sinc, "m4": m4}
-    assert len({std, iad0, vector, hybrid}) == 4 and len({ideal, polytrope}) == 2 and sinc != m4
+    assert len({std, iad0, vector, hybrid}) == 4 and len({ideal, polytrope, table}) == 3 and sinc != m4

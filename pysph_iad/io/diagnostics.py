@@ -12,8 +12,10 @@ COLUMNS = ("step", "time", "dt", "dt_criterion", "e_kin", "e_int", "e_pot", "e_t
            "lx", "ly", "lz", "com_x", "com_y", "com_z", "nneigh_min", "nneigh_mean",
            "nneigh_max", "iad_fallback", "wall",
            # particles held at a bound (&sph h_max, omega_min, iad_min_neigh): 0 in a normal run
-           "h_max_hits", "omega_min_hits", "iad_min_neigh_hits")
-BOUND_COLUMNS = COLUMNS[-3:]
+           "h_max_hits", "omega_min_hits", "iad_min_neigh_hits",
+           # particles a tabulated EOS held at its table's edge in rho, T, Ye (0 otherwise)
+           "eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye")
+BOUND_COLUMNS = COLUMNS[-6:]
 
 
 def conserved(state: ParticleState) -> dict[str, float]:
