@@ -26,10 +26,11 @@ def runs(tmp_path_factory):
     path = ideal_radiation_table(tmp / "ideal_code_units.h5", *AXES, SHIFT, r_gas=R_GAS, a_rad=0.0)
     base = sedov_text(16, "iad0").replace("t_end = 0.1", "t_end = 0.01")
     assert IDEAL in base
-    out = {}
+    out = {"texts": {}}
     for name, text in (("ideal", base), ("table", base.replace(
             IDEAL, f"&eos\n  kind = 'table'\n  table = '{path}'\n  ye_init = 0.5\n/"))):
         cfg = config_from_text(text, f"<sedov 16 {name}>")
+        out["texts"][name] = (cfg, tmp)
         res = run(cfg, output_dir=tmp / name, quiet=True)
         out[name] = (res, read_diagnostics(tmp / name / "diagnostics.csv"))
     return path, out
@@ -58,3 +59,17 @@ def test_table_is_the_ideal_gas_within_its_interpolation_error(runs):
     assert int(diag["eos_clamp_temp"].max()) == 0 and int(diag["eos_clamp_ye"].max()) == 0
     assert np.all(s1.ye == 0.5) and np.all(s1.temp > 0)
     assert not s0.has("ye") and not s0.has("temp")      # an ideal-gas run carries neither
+
+
+def test_a_table_run_restarts_bit_for_bit(runs):
+    """T (the inversion's guess) and Ye are restart fields: a run restarted from its middle
+    snapshot ends on exactly the uninterrupted run's state, T and Ye included."""
+    _, out = runs
+    cfg, tmp = out["texts"]["table"]
+    full = out["table"][0]
+    middle = sorted((tmp / "table").glob("snapshot_[0-9]*.hdf5"))[len(full.snapshots) // 2]
+    again = run(cfg, output_dir=tmp / "table_restart", restart=middle, quiet=True)
+    a, b = full.state, again.state
+    assert a.time == b.time and a.step == b.step
+    for name in ("pos", "vel", "u", "h", "rho", "pressure", "temp", "ye"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
