@@ -195,34 +195,27 @@ subroutine iad_coefficients(n, ndim, pos, mass, rho, h, noff, nnb, nl, nlist, bo
                   scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
 end subroutine iad_coefficients
 
-subroutine eos(kind, params, n, rho, u, pres, cs, nbad)
-  use sph_eos, only: eos_update
+subroutine eos(kind, params, n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, &
+               logpress, logenergy, logcs2, energy_shift, nbad, nclamp)
+  ! The one EOS entry (sph_eos.eos_evaluate): P and c_s from rho and u for every particle,
+  ! kind EOS_IDEAL / EOS_POLYTROPE (params = gamma, K) or EOS_TABLE (a stellarcollapse.org
+  ! table: pysph_iad.eos_table.EosTable, uniform axes log10 rho, log10 T[MeV], Ye; logpress,
+  ! logenergy, log10 cs2 as Fortran (nr, nt, ny), passed in on every call), which also
+  ! returns T (in K; its value on entry is the u -> T inversion's guess, <= 0: none) and
+  ! nclamp = particles clamped to the table's edge in (rho, T, Ye). An analytic kind reads
+  ! neither Ye nor T nor the table (a 1-point dummy will do). cgs: rho g/cm^3, u erg/g,
+  ! P dyn/cm^2, c_s cm/s. A barotropic kind overwrites u with u(rho).
+  use sph_eos, only: eos_evaluate
   implicit none
-  integer, intent(in) :: kind, n
-  real(8), intent(in) :: params(4), rho(n)
-  real(8), intent(inout) :: u(n), pres(n), cs(n)
-  integer, intent(out) :: nbad
-  call eos_update(kind, params, n, rho, u, pres, cs, nbad)
-end subroutine eos
-
-subroutine eos_table(n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, logpress, &
-                     logenergy, logcs2, energy_shift, nbad, nclamp)
-  ! The tabulated EOS (kind 'table'): P, T and c_s from rho, u, Ye and the previous T (the
-  ! guess of the u -> T inversion; <= 0: none). rho in g/cm^3, u in erg/g, T in K, P in
-  ! dyn/cm^2, c_s in cm/s; the table (pysph_iad.eos_table.EosTable: uniform axes log10 rho,
-  ! log10 T[MeV], Ye; logpress, logenergy, log10 cs2 as Fortran (nr, nt, ny)) is passed in
-  ! on every call. nclamp = particles clamped to the table's edge in (rho, T, Ye).
-  use sph_eos, only: eos_table_update
-  implicit none
-  integer, intent(in) :: n, nr, nt, ny
-  real(8), intent(in) :: rho(n), u(n), ye(n), logrho(nr), logtemp(nt), yeax(ny)
+  integer, intent(in) :: kind, n, nr, nt, ny
+  real(8), intent(in) :: params(4), rho(n), ye(n), logrho(nr), logtemp(nt), yeax(ny)
   real(8), intent(in) :: logpress(nr, nt, ny), logenergy(nr, nt, ny), logcs2(nr, nt, ny), energy_shift
-  real(8), intent(inout) :: temp(n), pres(n), cs(n)
+  real(8), intent(inout) :: u(n), temp(n), pres(n), cs(n)
   integer, intent(out) :: nbad
   integer, intent(inout) :: nclamp(3)
-  call eos_table_update(n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, logpress, &
-                        logenergy, logcs2, energy_shift, nbad, nclamp)
-end subroutine eos_table
+  call eos_evaluate(kind, params, n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, &
+                    logpress, logenergy, logcs2, energy_shift, nbad, nclamp)
+end subroutine eos
 
 subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nl, nlist, boxsize, &
                   periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax)

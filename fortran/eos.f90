@@ -1,5 +1,8 @@
 ! sph_eos: equations of state behind one interface.
 !
+! eos_evaluate(kind, params, rho, u, Ye, T guess, table) -> P, T, c_s for every particle, the
+! one entry the hydro step calls; it hands the analytic kinds to eos_update and the table to
+! eos_table_update (an analytic run passes a 1-point dummy table and ignores Ye and T).
 ! eos_update(kind, params, rho, u) -> P, c_s for every particle. kind EOS_IDEAL (sph_kinds)
 ! is the ideal gas P = (gamma - 1) rho u (params(1) = gamma); EOS_POLYTROPE P = K rho^gamma
 ! (params(1) = gamma, params(2) = K), whose u follows P/((gamma-1) rho). Later issues add a
@@ -12,16 +15,33 @@
 ! Returns the number of particles whose state is unphysical (rho <= 0, u < 0 or NaN), so the
 ! driver can stop with a clear message instead of carrying NaN forward.
 module sph_eos
-  use sph_kinds, only: dp, EOS_POLYTROPE
+  use sph_kinds, only: dp, EOS_POLYTROPE, EOS_TABLE
   implicit none
   private
-  public :: eos_update, eos_table_update
+  public :: eos_evaluate, eos_update, eos_table_update
 
   !> 1 MeV / k_B in K: the table's temperatures are in MeV, the particles' in K
   real(dp), parameter :: MEV_K = 1.160451812e10_dp
   integer, parameter :: MAXIT = 100
 
 contains
+
+  !> The one interface: P, c_s (and, for the table, T and the clamp counts) of every particle.
+  subroutine eos_evaluate(kind, params, n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, &
+                          yeax, logpress, logenergy, logcs2, energy_shift, nbad, nclamp)
+    integer, intent(in) :: kind, n, nr, nt, ny
+    real(dp), intent(in) :: params(4), rho(n), ye(n), logrho(nr), logtemp(nt), yeax(ny)
+    real(dp), intent(in) :: logpress(nr, nt, ny), logenergy(nr, nt, ny), logcs2(nr, nt, ny), energy_shift
+    real(dp), intent(inout) :: u(n), temp(n), pres(n), cs(n)
+    integer, intent(out) :: nbad
+    integer, intent(inout) :: nclamp(3)
+    if (kind == EOS_TABLE) then
+      call eos_table_update(n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, &
+                            logpress, logenergy, logcs2, energy_shift, nbad, nclamp)
+    else
+      call eos_update(kind, params, n, rho, u, pres, cs, nbad)
+    end if
+  end subroutine eos_evaluate
 
   subroutine eos_update(kind, params, n, rho, u, pres, cs, nbad)
     integer, intent(in) :: kind, n

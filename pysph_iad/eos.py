@@ -12,6 +12,10 @@ from pysph_iad.fields import EOS_TABLE_FIELDS
 from pysph_iad.kinds import EOS_IDS
 from pysph_iad.state import ParticleState
 
+#: the table arguments an analytic kind passes (never read): 1-point axes and tables
+_NO_TABLE = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 1, 1), order="F"),
+             np.zeros((1, 1, 1), order="F"), np.zeros((1, 1, 1), order="F"), 0.0)
+
 #: the counts of particles clamped to a table's edge, per axis (diagnostics.csv columns)
 CLAMP_KEYS = ("eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye")
 
@@ -62,16 +66,16 @@ class EquationOfState:
         numbers of particles held at a table's edge (:data:`CLAMP_KEYS`; zeros for the
         analytic kinds). Raises RuntimeFailure on a negative or NaN density or energy (or a
         NaN Ye), naming the first such particle."""
+        clamp = np.zeros(3, dtype=np.int32)
+        params = np.array([self.gamma, self.k_polytrope, 0.0, 0.0])
         if self.table is not None:
-            clamp = np.zeros(3, dtype=np.int32)
-            nbad = int(_core.eos_table(state.rho, u, state.ye, state.temp, state.pressure, state.cs,
-                                       *self.table.args(), clamp))
-            ok = (state.rho > 0) & (u >= 0) & np.isfinite(state.ye)
-        else:
-            params = np.array([self.gamma, self.k_polytrope, 0.0, 0.0])
-            nbad = int(_core.eos(EOS_IDS[self.kind], params, state.rho, u, state.pressure, state.cs))
-            clamp = np.zeros(3, dtype=np.int32)
-            ok = None
+            ye, temp, table = state.ye, state.temp, self.table.args()
+        else:   # the analytic kinds read neither Ye, T nor a table: 1-point dummies for f2py
+            ye, temp = np.zeros(state.n), np.zeros(state.n)
+            table = _NO_TABLE
+        nbad = int(_core.eos(EOS_IDS[self.kind], params, state.rho, u, ye, temp, state.pressure,
+                             state.cs, *table, clamp))
+        ok = ((state.rho > 0) & (u >= 0) & np.isfinite(state.ye)) if self.table is not None else None
         if nbad:
             ok = (state.rho > 0) & (u >= 0) if ok is None else ok
             bad = np.flatnonzero(~ok)

@@ -61,7 +61,7 @@ class EosTable:
         return (self.logrho.size, self.logtemp.size, self.ye.size)
 
     def args(self) -> tuple:
-        """The table arguments of ``_core.eos_table`` after (n, rho, u, ye, temp, pres, cs)."""
+        """The table arguments of ``_core.eos`` after (kind, params, rho, u, ye, temp, pres, cs)."""
         return (self.logrho, self.logtemp, self.ye, self.logpress, self.logenergy, self.logcs2,
                 self.energy_shift)
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pysph_iad import _core
+from pysph_iad.kinds import EOS_IDS
 from pysph_iad.eos_table import (MEV_K, EosTableError, ideal_radiation, ideal_radiation_table,
                                  read_table)
 
@@ -29,7 +30,7 @@ def call(table, rho, u, ye, guess=None):
     n = rho.size
     temp = np.zeros(n) if guess is None else guess.copy()
     pres, cs, clamp = np.zeros(n), np.zeros(n), np.zeros(3, dtype=np.int32)
-    nbad = int(_core.eos_table(rho, u, ye, temp, pres, cs, *table.args(), clamp))
+    nbad = int(_core.eos(EOS_IDS["table"], np.zeros(4), rho, u, ye, temp, pres, cs, *table.args(), clamp))
     return pres, temp, cs, nbad, tuple(int(c) for c in clamp)
 
 

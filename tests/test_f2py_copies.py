@@ -83,8 +83,9 @@ def test_detector_c_ordered_positions(capfd) -> None:
 def test_detector_list_input(capfd) -> None:
     rho, u = np.ones(10), np.ones(10)
     pres, cs = np.zeros(10), np.zeros(10)
+    ye, temp = np.zeros(10), np.zeros(10)
     capfd.readouterr()
-    nbad = _core.eos(1, [5 / 3, 0.0, 0.0, 0.0], rho, u, pres, cs)
+    nbad = _core.eos(1, [5 / 3, 0.0, 0.0, 0.0], rho, u, ye, temp, pres, cs, *NO_TABLE)
     _, err = capfd.readouterr()
     assert "created an array from object" in err, err
     assert nbad == 0 and np.allclose(pres, 2 / 3)
@@ -92,9 +93,15 @@ def test_detector_list_input(capfd) -> None:
 
 # --- outputs are refused, not copied --------------------------------------------------------
 
+#: an analytic kind's table arguments (1-point dummies it never reads) and clamp counts
+NO_TABLE = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 1, 1), order="F"),
+            np.zeros((1, 1, 1), order="F"), np.zeros((1, 1, 1), order="F"), 0.0,
+            np.zeros(3, dtype=np.int32))
+
+
 def _eos_args():
     return dict(kind=1, params=np.array([5 / 3, 0, 0, 0.0]), rho=np.ones(10), u=np.ones(10),
-                pres=np.zeros(10), cs=np.zeros(10))
+                ye=np.zeros(10), temp=np.zeros(10), pres=np.zeros(10), cs=np.zeros(10))
 
 
 @pytest.mark.parametrize("bad", [
@@ -109,7 +116,8 @@ def test_inout_wrong_array_is_refused(capfd, bad) -> None:
     args[name] = value
     capfd.readouterr()
     with pytest.raises((ValueError, TypeError), match="intent\\(inout"):
-        _core.eos(args["kind"], args["params"], args["rho"], args["u"], args["pres"], args["cs"])
+        _core.eos(args["kind"], args["params"], args["rho"], args["u"], args["ye"], args["temp"],
+                  args["pres"], args["cs"], *NO_TABLE)
     _, err = capfd.readouterr()
     assert not copies(err), err
 
