@@ -13,8 +13,8 @@ eta_from_nb(nb) times the spacing.
 Each (N, threads, scheme) runs in a fresh subprocess (OMP_NUM_THREADS and set_threads both
 set): one warm-up step (which also converges h from the initial guess), then ``--repeat``
 timed steps with time.perf_counter; the median is reported. Per-phase times are the
-medians of ForceReport.timings; "other" is the median of (total - tree - density - lists
-- iad - forces), i.e. EOS, time-step criteria and Python glue. Peak memory is the child's
+medians of ForceReport.timings (eos: the EOS call per particle); "other" is the median of (total - tree - density - lists
+- eos - iad - forces), i.e. time-step criteria and Python glue. Peak memory is the child's
 ``ru_maxrss`` minus that of a baseline child which only imports numpy and pysph_iad,
 divided by N (so it includes the set-up arrays, not just the solver's work arrays).
 
@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
-PHASES = ("tree", "density", "lists", "iad", "forces")
+PHASES = ("tree", "density", "lists", "eos", "iad", "forces")
 TARGET_US = 5.0        # iad0, 2 threads, 64^3: us / particle / step
 TARGET_OVERHEAD = 0.15
 TARGET_SPEEDUP = 1.8
@@ -136,7 +136,7 @@ def analyse(runs: list[dict[str, Any]], baseline: int) -> tuple[list[str], dict[
     lines: list[str] = []
     idx = {(r["n"], r["threads"], r["scheme"]): r for r in runs}
     hdr = (f"{'N':>8} {'thr':>3} {'scheme':>6} | {'total':>7} | {'tree':>6} {'dens':>6} {'lists':>6} "
-           f"{'iad':>6} {'forces':>6} {'other':>6} | {'nneigh':>6} {'B/part':>7} {'cpu':>4}")
+           f"{'eos':>6} {'iad':>6} {'forces':>6} {'other':>6} | {'nneigh':>6} {'B/part':>7} {'cpu':>4}")
     lines += ["us per particle per step (median)", hdr, "-" * len(hdr)]
     for r in runs:
         p = r["phases_s"]
