@@ -173,17 +173,19 @@ subroutine filter_lists(n, pos, h, boxsize, periodic, noff, nnb, nl, nlist)
 end subroutine filter_lists
 
 subroutine iad_coefficients(n, ndim, pos, mass, rho, h, noff, nnb, nl, nlist, boxsize, periodic, ntab, &
-                            tab, scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
+                            tab, scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, &
+                            fallback, nfallback)
   ! The IAD0 coefficients c_ij = tau^-1 per particle (symmetric: xx, yy, zz, xy, xz, yz) and
   ! the fallback flags. filter_lists = 1: the lists are the step's superset (slack > 1) and
   ! this pass also shrinks them in place to the exact symmetric neighbours of the current h
   ! (sph_neighbours' list_filter, called per particle inside the IAD loop: the step needs no
   ! separate filter_lists pass); nnb then holds the exact counts. filter_lists = 0: the lists
   ! are left as they are (already exact, or kept as a superset); c is the same either way,
-  ! since pairs beyond 2 h_a carry no weight in tau.
+  ! since pairs beyond 2 h_a carry no weight in tau. A particle with fewer than min_neigh
+  ! particles (itself and its exact list) falls back to the vector form, flagged.
   use sph_iad, only: iad_matrix
   implicit none
-  integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), filter_lists
+  integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), filter_lists, min_neigh
   integer(8), intent(in) :: noff(n + 1)
   integer, intent(inout) :: nnb(n), nlist(nl)
   real(8), intent(in) :: pos(3, n), mass(n), rho(n), h(n), boxsize(3), tab(4, ntab)
@@ -192,7 +194,7 @@ subroutine iad_coefficients(n, ndim, pos, mass, rho, h, noff, nnb, nl, nlist, bo
   integer, intent(inout) :: fallback(n)
   integer, intent(out) :: nfallback
   call iad_matrix(n, ndim, pos, mass, rho, h, noff, nnb, nlist, nl, boxsize, periodic, ntab, tab, &
-                  scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
+                  scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, fallback, nfallback)
 end subroutine iad_coefficients
 
 subroutine eos(kind, params, n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, &

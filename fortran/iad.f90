@@ -5,7 +5,8 @@
 ! "complete breakdown"). We normalise tau by its analytic value for a uniform medium,
 ! tau^a = tau_coef h_a^2 (eq. 17), and where the ratio of its smallest to largest eigenvalue
 ! falls below cond_min, or it is not positive definite, the particle falls back to the
-! vector form c_ij = delta_ij / tau^a and is flagged.
+! vector form c_ij = delta_ij / tau^a and is flagged; so does a particle of a tiny group,
+! with fewer than min_neigh particles (itself and its exact symmetric list) to sum tau over.
 ! Schemes: 1 std (c unused), 2 iad0 (tensor), 3 iad0_vector, 4 hybrid (eq. 18:
 ! beta = tr(tau)/tr(tau^a); where beta < beta0 the vector form is used).
 ! c is stored symmetric as (xx, yy, zz, xy, xz, yz). With filter_lists /= 0 the pass also
@@ -61,8 +62,9 @@ contains
   end subroutine sym_eigen_extremes
 
   subroutine iad_matrix(n, ndim, pos, mass, rho, h, noff, nnb, nlist, nl, boxsize, periodic, ntab, &
-                        tab, scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, nfallback)
-    integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), filter_lists
+                        tab, scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, fallback, &
+                        nfallback)
+    integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), filter_lists, min_neigh
     integer(8), intent(in) :: noff(n + 1)
     integer, intent(inout) :: nnb(n), nlist(nl)
     real(dp), intent(in) :: pos(3, n), mass(n), rho(n), h(n), boxsize(3), tab(4, ntab)
@@ -82,7 +84,7 @@ contains
     volb = mass/rho
     !$omp parallel do schedule(dynamic, 64) default(none) &
     !$omp shared(n, ndim, pos, mass, rho, h, noff, nnb, nlist, boxsize, periodic, ntab, tab, &
-    !$omp        scheme, tau_coef, beta0, cond_min, filter_lists, cij, fallback, volb) &
+    !$omp        scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, fallback, volb) &
     !$omp private(a, b, k, t, dx, r2, hinv, v, w, dw, vol, tau_an, lmin, lmax, det, cof, &
     !$omp         use_vector, keep, kept) reduction(+:nfallback)
     do a = 1, n
@@ -115,6 +117,12 @@ contains
           t(6) = t(6) + vol*dx(2)*dx(3)
         end do
         if (filter_lists /= 0) nnb(a) = kept
+      end if
+      if (.not. use_vector .and. nnb(a) + 1 < min_neigh) then
+        ! a tiny group (itself and its exact list, the pairs tau sums): too few for the tensor
+        use_vector = .true.
+        fallback(a) = 1
+        nfallback = nfallback + 1
       end if
       if (.not. use_vector) then
         t = t*hinv**ndim

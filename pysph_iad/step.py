@@ -161,32 +161,19 @@ class Step:
     def iad(self, state: ParticleState, filter_lists: bool = True) -> int:
         """The IAD coefficients; with ``filter_lists`` the same pass shrinks the superset lists
         to the exact ones (the neighbour module's filter, pair by pair), saving a pass. Returns
-        the number of fall-backs. The std scheme needs no coefficients."""
+        the number of fall-backs (an ill-conditioned tau, or fewer than ``iad_min_neigh``
+        particles in the exact list it is summed over). The std scheme needs no coefficients."""
         if self.cij.shape[1] != state.n:
             self.cij = np.zeros((state.n, 6)).T
         if self.gradient.scheme == "std":
             state.iad_fallback[:] = 0
             return 0
         s, d = self.search, self.domain
-        nfall = int(_core.iad_coefficients(
+        return int(_core.iad_coefficients(
             d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
             d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
-            self.gradient.beta0, self.gradient.iad_cond_min, int(filter_lists), self.cij,
-            state.iad_fallback))
-        if self.gradient.scheme in ("iad0", "hybrid"):
-            # too few neighbours for the tensor (a tiny group): the vector form, as a fall-back.
-            # The count is that of the (now exact) symmetric lists the tensor is summed over:
-            # it exists whether or not this set's h came from the density solve
-            few = (s.nnb + 1 < self.iad_min_neigh) & (state.iad_fallback == 0)   # +1: itself
-            if few.any():
-                h = state.h[few]
-                self.cij[0:3, few] = 1.0 / (self.kernel.tau_coef * h**2)
-                self.cij[3:6, few] = 0.0
-                if d.ndim == 2:
-                    self.cij[2, few] = 0.0
-                state.iad_fallback[few] = 1
-                nfall += int(few.sum())
-        return nfall
+            self.gradient.beta0, self.gradient.iad_cond_min, self.iad_min_neigh, int(filter_lists),
+            self.cij, state.iad_fallback))
 
     def _geometry(self, state: ParticleState, t: dict[str, float]) -> bool:
         """Tree (the state put in its order), superset lists, density and h, exact lists."""

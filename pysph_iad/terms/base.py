@@ -22,6 +22,7 @@ Phantom's ``externalforces`` and SWIFT's ``src/potential/`` are the models.
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -51,7 +52,7 @@ class TimestepLimit:
     particle: int   # 0-based index (in the state's current order) of the limiting particle
 
 
-class Term:
+class Term(ABC):
     """Base class of the force terms (see the module doc)."""
 
     name: ClassVar[str] = "term"
@@ -60,8 +61,9 @@ class Term:
     moves_particles: bool = True
     sets_rates: bool = False
 
+    @abstractmethod
     def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
-        raise NotImplementedError
+        """Add this term's acceleration to ``state.acc`` and heating to ``state.dudt``."""
 
     def limit_timestep(self, state: ParticleState, geo: Geometry,
                        dt_part: np.ndarray) -> TimestepLimit | None:
