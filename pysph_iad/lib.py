@@ -60,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from pysph_iad import _core
+from pysph_iad.config import SphConfig
 from pysph_iad.eos import EquationOfState
 from pysph_iad.errors import RuntimeFailure
 from pysph_iad.gravity import G_CGS, Gravity
@@ -217,8 +218,10 @@ class Particles:
         self._kernel_args = (kernel, float(index), int(ntab))
         self._iad_args = (float(beta0), float(iad_cond_min))
         # the solver's step with no terms: its search (tree, lists, h) and its IAD pass
+        sph = SphConfig()   # the namelist's defaults for the bounds the IAD pass applies
         self._step = Step(self.kernel, self.domain, GradientScheme("iad0", *self._iad_args), nb,
-                          h_tol, EquationOfState("ideal", 5.0 / 3.0), [])
+                          h_tol, EquationOfState("ideal", 5.0 / 3.0), [], h_max=sph.h_max,
+                          omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh)
         zeros3 = np.zeros((n, 3))
         state = ParticleState(pos=self.domain.wrap(pos3), vel=zeros3, mass=m, u=np.zeros(n),
                               h=hh if hh is not None else self._h_guess(pos3, m),

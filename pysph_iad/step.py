@@ -93,8 +93,8 @@ class Step:
     """The geometry and the terms of a run; built from its configuration by :meth:`from_config`."""
 
     def __init__(self, kernel: Kernel, domain: Domain, gradient: GradientScheme, nb: float,
-                 h_tol: float, eos: EquationOfState, terms: list[Term], h_max: float = 0.0,
-                 omega_min: float = 0.2, iad_min_neigh: int = 8) -> None:
+                 h_tol: float, eos: EquationOfState, terms: list[Term], *, h_max: float,
+                 omega_min: float, iad_min_neigh: int) -> None:
         setters = [i for i, term in enumerate(terms) if term.sets_rates]
         if setters and setters != [0]:
             raise ValueError("a term that assigns the rates (hydro) must be the first and only such term")
@@ -106,6 +106,7 @@ class Step:
             self.search.h_cap = float(h_max)
         elif domain.is_open:      # else h runs away for an isolated particle (no bound at all)
             self.search.h_cap = float(np.max(domain.boxsize[:domain.ndim]))
+        self.h_tol, self.h_max = float(h_tol), float(h_max)
         self.omega_min = float(omega_min)
         self.iad_min_neigh = int(iad_min_neigh)
         self.terms = list(terms)
@@ -138,6 +139,12 @@ class Step:
         return cls(kernel, domain, GradientScheme(sph.scheme, sph.beta0, sph.iad_cond_min),
                    sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms, h_max=sph.h_max,
                    omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh)
+
+    def with_terms(self, terms: list[Term]) -> "Step":
+        """The same geometry settings (kernel, box, scheme, nb, bounds, EOS) with other terms:
+        how code outside the configuration adds a force term (an external force, say)."""
+        return Step(self.kernel, self.domain, self.gradient, self.nb, self.h_tol, self.eos, terms,
+                    h_max=self.h_max, omega_min=self.omega_min, iad_min_neigh=self.iad_min_neigh)
 
     # --- what the terms need -----------------------------------------------------------------
     @property

@@ -29,13 +29,12 @@ def test_configuration_picks_the_terms() -> None:
 def test_the_term_that_assigns_the_rates_comes_first() -> None:
     s = solver(3)
     with pytest.raises(ValueError, match="first"):
-        Step(s.kernel, s.domain, s.gradient, s.nb, 1e-5, s.eos, [Braking(0.1, 1.0), *s.terms])
+        s.with_terms([Braking(0.1, 1.0), *s.terms])
 
 
 def braking_step(k0: float, period: float, with_hydro: bool, courant: float = 0.3) -> Step:
     s = solver(3, nb=50)
-    return Step(s.kernel, s.domain, s.gradient, s.nb, 1e-5, s.eos,
-                [*(s.terms if with_hydro else []), Braking(k0, period, courant)])
+    return s.with_terms([*(s.terms if with_hydro else []), Braking(k0, period, courant)])
 
 
 def test_braking_adds_minus_k_v_to_what_the_other_terms_give() -> None:
