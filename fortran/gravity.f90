@@ -99,6 +99,19 @@ module sph_gravity
 
 contains
 
+  !> Positions, masses and h in the walk's particle order (node ranges then index them directly).
+  pure subroutine gather_ordered(n, order, pos, mass, h, xs, ms, hs)
+    integer, intent(in) :: n, order(n)
+    real(dp), intent(in) :: pos(3, n), mass(n), h(n)
+    real(dp), intent(out) :: xs(3, n), ms(n), hs(n)
+    integer :: i
+    do i = 1, n
+      xs(:, i) = pos(:, order(i))
+      ms(i) = mass(order(i))
+      hs(i) = h(order(i))
+    end do
+  end subroutine gather_ordered
+
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
   include 'gradient.f90'
 
@@ -335,11 +348,7 @@ contains
       ierr = 1
       return
     end if
-    do i = 1, n
-      xs(:, i) = pos(:, order(i))
-      ms(i) = mass(order(i))
-      hs(i) = h(order(i))
-    end do
+    call gather_ordered(n, order, pos, mass, h, xs, ms, hs)
     call node_moments(n, xs, ms, hs, theta, nnode, ni(:, 1:nnode), cen(:, 1:nnode), half(1:nnode), nr)
     deallocate (cen, half)
     call walk_all(n, xs, ms, hs, order, nnode, ni, nr, use_quad /= 0, ngroup, .false., ngtab, gtab, &
@@ -456,11 +465,7 @@ contains
       ierr = 1
       return
     end if
-    do i = 1, n
-      xs(:, i) = pos(:, order(i))
-      ms(i) = mass(order(i))
-      hs(i) = h(order(i))
-    end do
+    call gather_ordered(n, order, pos, mass, h, xs, ms, hs)
     do nd = 1, mnode
       lo = xs(:, ni(I_START, nd))
       hi = lo
