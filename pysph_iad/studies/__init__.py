@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                            "[--quick] [--nside N] [--nb NB ...] [--reuse] --output DIR"),
     "polytrope-study": ("pysph_iad.studies.polytrope",
                         "[--quick] [--particles N] [--reuse] --output DIR"),
+    "accuracy-study": ("pysph_iad.studies.accuracy",
+                       "[--quick] [--scenes S ...] [--methods M ...] [--reuse] --output DIR"),
 }
 
 
