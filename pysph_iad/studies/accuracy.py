@@ -8,9 +8,11 @@ error against wall-clock time (issue 13's ``accuracy-study``).
 other), each scene's shipped namelist with each method and resolution, then writes
 
 * ``accuracy_<scene>.png``: the error at t_end against the wall time of the whole run (set-up
-  and relaxation included: what a user waits for), log-log, one line per method through its
+  and relaxation included: what a user waits for) and, beside it, against its CPU time (all
+  threads: the steadier axis on a shared machine), log-log, one line per method through its
   resolutions, each point labelled with its resolution; points measured while the process got
-  less than ``NOISY_SHARE`` of its threads' CPU (a loaded machine) are drawn hollow;
+  less than ``NOISY_SHARE`` of its threads' CPU (a loaded machine) are drawn hollow
+  (``--replot`` redraws them from ``accuracy.json``);
 * ``accuracy.csv`` / ``accuracy.json``: one row per run with the error, its components, the
   wall and CPU time, steps, the thread count, the CPU share (CPU time / (wall x threads)), the
   load average before and after, and the machine (host, CPU model, cores);
@@ -206,36 +208,53 @@ def front(rows: list[dict]) -> list[dict]:
 
 
 def figure(scene: str, rows: list[dict], path: Path) -> Path:
-    """Error against wall time for one scene (see the module doc)."""
+    """Error against wall time (left) and against CPU time (right: the steadier axis on a
+    shared machine) for one scene (see the module doc)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.0, 5.0))
-    ax = fig.add_subplot(1, 1, 1)
+    fig = Figure(figsize=(11.0, 4.8))
+    axes = fig.subplots(1, 2, sharey=True)
     methods = list(dict.fromkeys(r["method"] for r in rows))
-    for i, method in enumerate(methods):
-        pts = sorted((r for r in rows if r["method"] == method), key=lambda r: r["size"])
-        x = [r["wall_s"] for r in pts]
-        y = [r["error"] for r in pts]
-        colour = f"C{i % 10}"
-        ax.plot(x, y, "-", color=colour, lw=1.2, label=method)
-        for r in pts:
-            noisy = not (r.get("cpu_share", 1.0) >= NOISY_SHARE)
-            ax.plot([r["wall_s"]], [r["error"]], "o", ms=6, color=colour,
-                    mfc="none" if noisy else colour)
-            ax.annotate(str(r["size"]), (r["wall_s"], r["error"]), textcoords="offset points",
-                        xytext=(4, 3), fontsize=7, color=colour)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("wall time of the run [s]")
-    ax.set_ylabel(ERROR_LABEL[scene])
+    for ax, key, label in ((axes[0], "wall_s", "wall time of the run [s]"),
+                           (axes[1], "cpu_s", "CPU time of the run, all threads [s]")):
+        for i, method in enumerate(methods):
+            pts = sorted((r for r in rows if r["method"] == method), key=lambda r: r["size"])
+            colour = f"C{i % 10}"
+            ax.plot([r[key] for r in pts], [r["error"] for r in pts], "-", color=colour, lw=1.2,
+                    label=method)
+            for r in pts:
+                noisy = not (r.get("cpu_share", 1.0) >= NOISY_SHARE)
+                ax.plot([r[key]], [r["error"]], "o", ms=6, color=colour,
+                        mfc="none" if noisy else colour)
+                ax.annotate(str(r["size"]), (r[key], r["error"]), textcoords="offset points",
+                            xytext=(4, 3), fontsize=7, color=colour)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel(ERROR_LABEL[scene])
+    axes[0].legend(fontsize=8, title=f"hollow: CPU share < {NOISY_SHARE:g}", title_fontsize=7)
     host = rows[0].get("host", "") if rows else ""
     thr = rows[0].get("threads", "") if rows else ""
-    ax.set_title(f"{scene}: error against cost ({SIZE_LABEL[scene]} by each point; "
-                 f"{thr} threads on {host})", fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, title=f"hollow: CPU share < {NOISY_SHARE:g}", title_fontsize=7)
+    fig.suptitle(f"{scene}: error against cost ({SIZE_LABEL[scene]} by each point; "
+                 f"{thr} threads on {host})", fontsize=10)
     fig.tight_layout()
     return common.save_figure(fig, path)
+
+
+def replot(outdir: Path) -> list[Path]:
+    """The figures and the markdown again from ``accuracy.json`` (no run)."""
+    outdir = Path(outdir)
+    rows = json.loads((outdir / "accuracy.json").read_text())
+    notes = []
+    md = outdir / "accuracy.md"
+    if md.is_file() and "## Skipped" in md.read_text():
+        notes = [line[2:] for line in md.read_text().split("## Skipped", 1)[1].splitlines()
+                 if line.startswith("- ")]
+    paths = [figure(scene, [r for r in rows if r["scene"] == scene], outdir / f"accuracy_{scene}.png")
+             for scene in dict.fromkeys(r["scene"] for r in rows)]
+    md.write_text(markdown(rows, notes))
+    return [*paths, md]
 
 
 def markdown(rows: list[dict], notes: list[str]) -> str:
@@ -318,7 +337,13 @@ def main(argv: list[str]) -> int:
                     help="tiny sizes and a short polytrope (a smoke test, not a measurement)")
     ap.add_argument("--reuse", action="store_true",
                     help="keep finished runs in DIR/runs (measured again, with their recorded cost)")
+    ap.add_argument("--replot", action="store_true",
+                    help="only redraw the figures and the summary from DIR/accuracy.json")
     a = ap.parse_args(argv)
+    if a.replot:
+        for p in replot(a.output):
+            print(f"wrote {p}")
+        return 0
     sizes = {"sedov": a.sedov_sizes, "thermal_wave": a.tw_sizes, "polytrope": a.poly_sizes}
     out = study(a.output, tuple(a.scenes), tuple(a.methods),
                 {k: tuple(v) for k, v in sizes.items() if v}, a.quick, a.threads, a.reuse,
