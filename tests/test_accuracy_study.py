@@ -74,10 +74,10 @@ def test_quick_study_writes_a_chart_per_scene_and_reuses_its_runs(tmp_path: Path
     assert snap.stat().st_mtime_ns == mtime
     assert again["rows"][0]["wall_s"] == pytest.approx(float(row["wall_s"]))
     assert again["rows"][0]["error"] == pytest.approx(float(row["error"]))
-    # --replot: the figures and summary again from accuracy.json alone
-    for p in out["figures"]:
-        p.unlink()
+    # --replot: the figures and summary again from accuracy.json alone (the last study's
+    # rows: the sedov case of the reuse)
+    (tmp_path / "accuracy_sedov.png").unlink()
     paths = accuracy.replot(tmp_path)
-    assert sorted(p.name for p in paths) == ["accuracy.md", "accuracy_polytrope.png",
-                                             "accuracy_sedov.png", "accuracy_thermal_wave.png"]
-    assert "thermal_wave iad0+av" in (tmp_path / "accuracy.md").read_text()
+    assert sorted(p.name for p in paths) == ["accuracy.md", "accuracy_sedov.png"]
+    assert (tmp_path / "accuracy_sedov.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| std | 8 |" in (tmp_path / "accuracy.md").read_text()
