@@ -222,3 +222,10 @@ BLOCK_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
     Field("active", np.int8, _S, "scratch", None, "",
           doc="block steps: 1 for the particles updated by the current evaluation"),
 ))
+#: The supernova-remnant scene's material tag (``pysph_iad.scenes.snr``): which population a
+#: particle started in. It identifies the particle, so it is evolved (carried and required on
+#: restart), never computed.
+SNR_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("origin", np.int8, _S, "evolved", "Origin", "",
+          doc="supernova remnant: 0 ambient medium, 1 ejecta"),
+))

@@ -21,7 +21,7 @@ import numpy as np
 
 from pysph_iad.state import ParticleState
 
-__all__ = ["RelaxationResult", "relax", "residual"]
+__all__ = ["RelaxationResult", "relax", "residual", "solver_accelerations"]
 
 Accelerations = Callable[[ParticleState], np.ndarray]
 SoundSpeed = Callable[[ParticleState], np.ndarray]
@@ -161,3 +161,22 @@ def relax(state: ParticleState, accelerations: Accelerations, *, mode: str = "ta
         if after_step is not None:
             after_step(st)
     return RelaxationResult(st, False, max_steps, res, history)
+
+
+def solver_accelerations(step) -> Accelerations:
+    """``accelerations(state)`` for :func:`relax` from an SPH solver step
+    (:class:`pysph_iad.step.Step`, any terms, no gravity needed): the step puts the particles in
+    tree order, so it works on a copy and the accelerations come back in the caller's order
+    (matched by particle id, any unique ids); the state's h, rho and cs are updated likewise,
+    so the next solve starts from them and the time step and residual use them."""
+    def acc(st: ParticleState) -> np.ndarray:
+        tmp = st.copy()
+        step.compute(tmp)
+        order = np.argsort(tmp.ids, kind="stable")
+        where = np.searchsorted(tmp.ids, st.ids, sorter=order)
+        back = order[where]                     # tmp index of each of st's particles
+        for name in ("h", "rho", "cs", "omega"):
+            if st.has(name) and tmp.has(name):
+                getattr(st, name)[:] = getattr(tmp, name)[back]
+        return np.array(tmp.acc[back])
+    return acc
