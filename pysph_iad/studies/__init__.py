@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                            "[--quick] [--nside N] [--nb NB ...] [--reuse] --output DIR"),
     "polytrope-study": ("pysph_iad.studies.polytrope",
                         "[--quick] [--particles N] [--reuse] --output DIR"),
+    "snr-study": ("pysph_iad.studies.snr",
+                  "[--quick] [--schemes S ...] [--ejecta N] [--reuse] --output DIR"),
 }
 
 

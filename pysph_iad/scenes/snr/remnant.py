@@ -5,12 +5,14 @@ Set-up (cgs; the box centre c is the explosion centre):
 
 * ejecta: the profile of eqs. 19-21 at t0 cut at R_ej, ``ejecta_particles`` equal masses
   M(<R_ej)/N placed by the mass profile (:mod:`pysph_iad.setup.stellar_setup`: random radii
-  and directions, or Herant's stretched lattice), u from ``t_ejecta``; the random set is
-  relaxed tangentially at fixed radii under its own SPH pressure forces
-  (:func:`pysph_iad.setup.relaxation.relax`, the run's scheme, no gravity). Then shifted so
-  that its centre of mass is c exactly, and given v = (x - c)/t0 plus the perturbation of eq.
-  22, dv_r = delta (1 - exp(-(r/R_ej)^2)) cos(m theta) (theta the polar angle about z), less
-  the perturbation's net momentum (a few km/s at N = 4000: total momentum then 0 to round-off);
+  and directions, in mirror pairs x, -x so that the centre of mass is c exactly, or Herant's
+  stretched lattice, symmetric too), u from ``t_ejecta``; the random set is relaxed
+  tangentially at fixed radii under its own SPH pressure forces
+  (:func:`pysph_iad.setup.relaxation.relax`, the run's scheme, no gravity). Then shifted by
+  what round-off left of its centre of mass, and given v = (x - c)/t0 plus the perturbation
+  of eq. 22, dv_r = delta (1 - exp(-(r/R_ej)^2)) cos(m theta) (theta the polar angle about z),
+  less the perturbation's net momentum (zero for mirror pairs but for round-off, and for the
+  rotated lattice): the total momentum is 0 to round-off;
 * ambient medium: a bcc lattice filling the &domain box at rho_ambient (cells of side
   (2 m_AM/rho)^(1/3), m_AM = mass_ratio m_ej, rounded to whole cells per side: m_AM is then
   rho V / N_cells / 2 exactly), the points within R_ej of c removed, at rest, u from
@@ -19,8 +21,12 @@ Set-up (cgs; the box centre c is the explosion centre):
 Measures (from radial profiles about c in bins of half the ambient spacing; each bin's mean SPH
 density, mass-weighted ejecta fraction f and mean radial velocity):
 
-* forward shock r_fs: scanning inward from the box's half-side, where the bin-mean density
-  rises through 2 rho_ambient (interpolated linearly between bins);
+* forward shock r_fs: the half-height of the density jump: scanning inward from the box's
+  half-side to the first bin denser than 1.2 rho_ambient (it must be ambient-dominated,
+  f < 1/2, else there is no forward shock yet) and on up the jump to its peak
+  rho_pk, then the radius where the bin-mean density falls through (rho_ambient + rho_pk)/2
+  outward of the peak (linear between bins; so it does not depend on how far a coarse run
+  resolves the compression of 4);
 * contact r_cd: scanning inward from r_fs, where f rises through 1/2;
 * reverse shock r_rs: scanning outward from the centre over the ejecta's bins (>= 3
   particles), where their mean v_r falls below 0.9 of free expansion, r/(t0 + t);
@@ -29,8 +35,9 @@ density, mass-weighted ejecta fraction f and mean radial velocity):
   the origin), and of the density contrast, |2 sum V_i (rho_i/rho_shell - 1) e^(i m theta_i)|
   / sum V_i (V = m/rho); ``rt_noise`` is the fraction's amplitude expected from random phases
   alone, 2 sqrt(sum m_i^2 o_i) / sum m_i;
-* mixing-layer width: the radial extent of the bins where both f and 1 - f exceed
-  mix_threshold;
+* mixing-layer width: the radial extent of the run of adjacent bins about the contact
+  (through the bin holding r_cd) where both f and 1 - f exceed mix_threshold (0 when the
+  contact's bin and its neighbours are unmixed; a bin holds at least 3 particles);
 * Table 1: |E - E0|/E0 (diagnostics.csv), |com - com0|/2.5 pc and |sum L_i| / sum_i (|L_x,i| +
   |L_y,i| + |L_z,i|) about c.
 """
@@ -49,7 +56,7 @@ from pysph_iad.scenes.snr.model import (PC, YR, ambient_cell, ejecta_totals, int
 from pysph_iad.state import ParticleState
 
 R_BAR = 2.5 * PC          # Table 1 normalises the centre-of-mass drift by 2.5 pc
-FS_DENSITY = 2.0          # forward shock: the bin-mean density rises through this x rho_AM
+FS_ONSET = 1.2            # forward shock: the jump starts where the density exceeds this x rho_AM
 RS_FRACTION = 0.9         # reverse shock: ejecta v_r below this x free expansion
 PAPER_TABLE1 = {          # model: (scheme, perturbation, |dE|/E0), at 698 yr
     "C1": ("iad0", "stretched", 6.5e-3), "C2": ("std", "stretched", 1.3e-2)}
@@ -83,11 +90,20 @@ def bcc_lattice(lo: np.ndarray, hi: np.ndarray, cell: float) -> tuple[np.ndarray
 
 def place_ejecta(cfg: Config) -> ParticleState:
     """The ejecta particles about the origin, at rest (ids 1..N), before any relaxation."""
-    from pysph_iad.setup.stellar_setup import random_sampling, stretched_grid, to_state
+    from pysph_iad.setup.stellar_setup import (StarSetup, random_sampling, smoothing_lengths,
+                                               stretched_grid, to_state)
     p = cfg.scene
     prof = ejecta_profile(cfg)
+    n = p.ejecta_particles
     if p.ejecta_placement == "random":
-        s = random_sampling(prof, p.ejecta_particles, seed=p.seed, nb=cfg.sph.nb)
+        # N/2 random radii and directions and their mirror images (odd N: one more at the
+        # centre): the centre of mass is the centre exactly, so v = x/t0 carries no momentum
+        # (and nor does the eq. 22 perturbation, even under theta -> pi - theta)
+        half = random_sampling(prof, n // 2, seed=p.seed, nb=cfg.sph.nb)
+        pos = np.concatenate([half.pos, -half.pos] + ([np.zeros((1, 3))] if n % 2 else []))
+        r = np.linalg.norm(pos, axis=1)
+        m = prof.mass / n
+        s = StarSetup(pos=pos, mass=np.full(n, m), h=smoothing_lengths(prof, r, m, cfg.sph.nb), r=r)
     else:
         s = stretched_grid(prof, p.ejecta_particles, nb=cfg.sph.nb, rotation_seed=p.seed)
     st = to_state(s, internal_energy(p.t_ejecta, p.mu, cfg.eos.gamma))
@@ -222,15 +238,31 @@ def shock_radii(cfg: Config, state: ParticleState, prof: dict | None = None) -> 
     prof = prof or radial_profiles(cfg, state)
     r, rho, f = prof["r"], prof["rho"], prof["frac_ej"]
     filled = prof["count"] > 0
-    level = FS_DENSITY * cfg.scene.rho_ambient
+    rho_am = cfg.scene.rho_ambient
     r_fs = r_cd = r_rs = math.nan
     k_fs = None
-    for k in range(r.size - 1, 0, -1):          # inward from the edge
-        if filled[k] and rho[k] >= level:
+    # the outermost bin denser than FS_ONSET rho_AM, then inward up the jump to its peak
+    # (ambient material only: the swept-up shell, not the ejecta; none before a shock forms)
+    ambient = filled & (f < 0.5)
+    k_on = next((k for k in range(r.size - 1, 0, -1) if filled[k] and rho[k] >= FS_ONSET * rho_am), None)
+    if k_on is not None and ambient[k_on]:
+        k_pk = k_on
+        for k in range(k_on - 1, -1, -1):
+            if not filled[k]:
+                continue
+            if rho[k] < rho[k_pk] or not ambient[k]:
+                break
+            k_pk = k
+        level = 0.5 * (rho_am + rho[k_pk])
+        for k in range(k_pk, r.size):           # outward from the peak to the half-height
             outer = next((j for j in range(k + 1, r.size) if filled[j]), None)
-            r_fs = float(r[k]) if outer is None else _crossing(r, rho, k, outer, level)
-            k_fs = k
-            break
+            if outer is None:
+                r_fs = float(r[k])
+                break
+            if rho[outer] < level:
+                r_fs = _crossing(r, rho, k, outer, level)
+                break
+        k_fs = int(np.searchsorted(r, r_fs)) if np.isfinite(r_fs) else None
     if k_fs is not None:
         for k in range(k_fs, -1, -1):
             if filled[k] and f[k] >= 0.5:
@@ -274,11 +306,23 @@ def rt_measures(cfg: Config, state: ParticleState, radii: dict, prof: dict) -> d
     f, filled = prof["frac_ej"], prof["count"] >= 3
     thr = p.mix_threshold
     mixed = filled & (f >= thr) & (f <= 1.0 - thr)
-    if np.any(mixed):
+    if np.isfinite(radii["r_cd"]):
+        # the layer about the contact: the run of mixed bins through the contact's bin
         e = prof["edges"]
-        k = np.flatnonzero(mixed)
-        out["mix_lo"], out["mix_hi"] = float(e[k[0]]), float(e[k[-1] + 1])
-        out["mix_width"] = out["mix_hi"] - out["mix_lo"]
+        k0 = int(np.clip(np.searchsorted(e, radii["r_cd"]) - 1, 0, f.size - 1))
+        lo = hi = k0
+        while lo > 0 and mixed[lo - 1]:
+            lo -= 1
+        while hi < f.size - 1 and mixed[hi + 1]:
+            hi += 1
+        if mixed[k0] or lo != k0 or hi != k0:
+            if not mixed[k0]:           # (the contact's bin itself is not mixed: the side run)
+                lo, hi = (k0 + 1, hi) if hi > k0 else (lo, k0 - 1)
+            out["mix_lo"], out["mix_hi"] = float(e[lo]), float(e[hi + 1])
+            out["mix_width"] = out["mix_hi"] - out["mix_lo"]
+        else:
+            out["mix_lo"] = out["mix_hi"] = float(radii["r_cd"])
+            out["mix_width"] = 0.0
     return out
 
 

@@ -1,0 +1,249 @@
+"""The supernova-remnant study of the paper's section 3.1: Table 1, Figs. 4 and 6, and the
+Rayleigh-Taylor growth curves.
+
+``python -m pysph_iad snr-study --output DIR [--schemes std iad0 iad0_vector [hybrid]]
+[--generalised] [--ejecta N] [--placement random|stretched] [--delta KM_S] [--quick]
+[--reuse] [--threads N]`` runs the shipped ``inputs/snr.nml`` with each scheme, then writes
+
+* ``snr_table1.md`` / ``.csv`` / ``.json``: per scheme at t_end, |dE|/E0 (and its largest value
+  over the run), the centre-of-mass drift over 2.5 pc, |L| / sum |L_i|, beside the paper's
+  |dE|/E0 (6.5e-3 IAD0, 1.3e-2 STD); the shock radii, the mode-m amplitude of the ejecta
+  fraction and of the density in the shell between contact and forward shock, and the
+  mixing-layer width, with their ratios to std;
+* ``snr_fig4.png``: the density in the YZ plane, one row per scheme, at t_end/2 and t_end;
+* ``snr_fig6_<scheme>.png``: density and radial velocity against radius with the shocks;
+* ``snr_growth.png``: r_fs, r_cd, r_rs (and the Sedov-Taylor bound), the mode amplitudes and
+  the mixing width against time, per scheme (from each run's ``scene_diagnostics.csv``);
+* ``runs/<case>/``: each run's files and ``snr_report.json``.
+
+How each number is measured: :mod:`pysph_iad.scenes.snr.remnant`.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from pysph_iad.errors import PysphError
+from pysph_iad.io.diagnostics import read_series
+from pysph_iad.scenes.snr.model import PC, YR
+from pysph_iad.studies import common
+
+NAMELIST = "snr.nml"
+SCHEMES = ("std", "iad0", "iad0_vector")
+PAPER_DE = {"iad0": 6.5e-3, "std": 1.3e-2}      # Table 1's |dE|/E0 at 698 yr
+QUICK = {"ejecta_particles": 300, "t_end_yr": 60.0, "nb": 50.0}
+_STYLE = {"iad0": dict(color="C3", ls="-"), "std": dict(color="C0", ls="--"),
+          "iad0_vector": dict(color="C2", ls="-"), "hybrid": dict(color="C1", ls="-."),
+          "iad0_generalised": dict(color="C4", ls=":")}
+
+
+def case_name(scheme: str, generalised: bool = False) -> str:
+    return f"{scheme}_generalised" if generalised else scheme
+
+
+def case_config(scheme: str, generalised: bool = False, ejecta: int | None = None,
+                placement: str | None = None, delta: float | None = None, quick: bool = False,
+                t_end_yr: float | None = None, inputs: Path | None = None):
+    over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}, "snr": {}}
+    if generalised:
+        over["sph"]["volume"] = "generalised"
+    if quick:
+        ejecta = ejecta or QUICK["ejecta_particles"]
+        t_end_yr = t_end_yr or QUICK["t_end_yr"]
+        over["sph"]["nb"] = QUICK["nb"]
+    if ejecta is not None:
+        over["snr"]["ejecta_particles"] = int(ejecta)
+    if placement is not None:
+        over["snr"]["ejecta_placement"] = placement
+    if delta is not None:
+        over["snr"]["perturb_delta"] = float(delta)
+    if t_end_yr is not None:
+        t_end = t_end_yr * YR
+        over["run"] = {"t_end": t_end}
+        over["output"]["dt_snap"] = t_end / 10
+    return common.case_config(NAMELIST, over, inputs)
+
+
+_COLUMNS = ("case", "scheme", "n", "n_ejecta", "time_yr", "steps", "wall_s", "de_e0", "de_e0_max",
+            "paper_de_e0", "com_drift", "l_ratio", "r_fs_pc", "r_cd_pc", "r_rs_pc", "r_st_pc",
+            "rt_mode_fraction", "rt_mode_density", "rt_noise", "mix_width_pc",
+            "rt_ratio_to_std", "mix_ratio_to_std")
+
+
+def table_rows(results: dict[str, dict]) -> list[dict]:
+    std = results.get("std")
+    rows = []
+    for case, r in results.items():
+        row = {k: r.get(k, math.nan) for k in _COLUMNS}
+        row["case"] = case
+        row["paper_de_e0"] = PAPER_DE.get(case, math.nan)
+        row["rt_ratio_to_std"] = (r["rt_mode_fraction"] / std["rt_mode_fraction"]
+                                  if std and std["rt_mode_fraction"] > 0 else math.nan)
+        row["mix_ratio_to_std"] = (r["mix_width_pc"] / std["mix_width_pc"]
+                                   if std and std["mix_width_pc"] > 0 else math.nan)
+        rows.append(row)
+    return rows
+
+
+def write_tables(results: dict[str, dict], outdir: Path, note: str) -> list[Path]:
+    rows = table_rows(results)
+    lines = ["| case | N (ejecta) | t (yr) | steps | abs(dE)/E0 (max) | paper | com drift / 2.5 pc "
+             "| abs(L)/sum abs(L_i) | R_fs / R_cd / R_rs (pc) | R_ST (pc) | RT mode (noise) "
+             "| density mode | mixing width (pc) | RT, width / std |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        paper = f"{r['paper_de_e0']:.1e}" if math.isfinite(r["paper_de_e0"]) else "-"
+        lines.append(
+            f"| {r['case']} | {r['n']} ({r['n_ejecta']}) | {r['time_yr']:.0f} | {r['steps']} "
+            f"| {r['de_e0']:.1e} ({r['de_e0_max']:.1e}) | {paper} | {r['com_drift']:.1e} "
+            f"| {r['l_ratio']:.1e} | {r['r_fs_pc']:.2f} / {r['r_cd_pc']:.2f} / {r['r_rs_pc']:.2f} "
+            f"| {r['r_st_pc']:.2f} | {r['rt_mode_fraction']:.3f} ({r['rt_noise']:.3f}) "
+            f"| {r['rt_mode_density']:.3f} | {r['mix_width_pc']:.2f} "
+            f"| {r['rt_ratio_to_std']:.2f}, {r['mix_ratio_to_std']:.2f} |")
+    md = (note + "\n\nTable 1 (the paper's |dE|/E0 beside: its models C1/C2, 698 yr, 1.46e6 "
+          "particles). RT mode: amplitude of angular mode m of the ejecta mass fraction in the "
+          "shell between contact and forward shock (noise: what random phases alone give); "
+          "density mode: the same of the density contrast; mixing width: radial extent where "
+          "both ejecta and ambient mass fractions exceed the threshold. Ratios to std: RT mode "
+          "and mixing width.\n\n" + "\n".join(lines) + "\n")
+    return common.write_table(outdir, "snr_table1", rows, _COLUMNS, md)
+
+
+def figure_slices(runs: dict[str, common.CaseRun], path: Path) -> Path:
+    """Fig. 4: YZ density slices, rows = cases, columns = the snapshots nearest t_end/2 and t_end."""
+    from pysph_iad.io.snapshot import read_snapshot
+    from pysph_iad.pictures import render_picture
+    from pysph_iad.scenes.snr.remnant import pictures
+
+    fig = Figure(figsize=(8, 3.8 * len(runs)), layout="constrained")
+    axes = np.array(fig.subplots(len(runs), 2, squeeze=False))
+    for i, (case, c) in enumerate(runs.items()):
+        snaps = common.snapshots(c.outdir, c.cfg.output.prefix)
+        if not snaps:
+            continue
+        t_end = c.cfg.run.t_end
+        states = [read_snapshot(s) for s in snaps]
+        times = np.array([m.time for _, m in states])
+        picks = [int(np.argmin(np.abs(times - 0.5 * t_end))), len(states) - 1]
+        for j, k in enumerate(picks):
+            st, meta = states[k]
+            pic = pictures(c.cfg, st, meta)[0]
+            rend = render_picture(st, meta, pic, c.cfg, npix=256)
+            w = pic.width / PC
+            data = np.where(rend.data > 0, rend.data, np.nan)
+            im = axes[i, j].imshow(np.log10(data), origin="lower", cmap="viridis",
+                                   extent=(-w / 2, w / 2, -w / 2, w / 2))
+            axes[i, j].set_title(f"{case}, t = {meta.time / YR:.0f} yr", fontsize=9)
+            axes[i, j].set_xlabel("y [pc]")
+            axes[i, j].set_ylabel("z [pc]")
+            fig.colorbar(im, ax=axes[i, j], label=r"log$_{10}$ $\rho$ [g cm$^{-3}$]", shrink=0.8)
+    fig.suptitle("Density in the YZ plane (the paper's Fig. 4)", fontsize=10)
+    return common.save_figure(fig, path)
+
+
+def figure_growth(runs: dict[str, common.CaseRun], path: Path) -> Path:
+    fig = Figure(figsize=(11, 7.5), layout="constrained")
+    ax = np.array(fig.subplots(2, 2)).ravel()
+    for case, c in runs.items():
+        f = c.outdir / "scene_diagnostics.csv"
+        if not f.is_file():
+            continue
+        d = read_series(f)
+        t = d["time"] / YR
+        st = _STYLE.get(case, {})
+        ax[0].plot(t, d["r_fs"] / PC, label=f"{case} forward", lw=1.2, **st)
+        ax[0].plot(t, d["r_cd"] / PC, lw=0.8, **st)
+        ax[0].plot(t, d["r_rs"] / PC, lw=0.8, alpha=0.6, **st)
+        ax[1].plot(t, d["rt_mode_fraction"], label=case, lw=1.2, **st)
+        ax[1].plot(t, d["rt_noise"], lw=0.6, alpha=0.5, **st)
+        ax[2].plot(t, d["rt_mode_density"], label=case, lw=1.2, **st)
+        ax[3].plot(t, d["mix_width"] / PC, label=case, lw=1.2, **st)
+    if runs:
+        c = next(iter(runs.values()))
+        f = c.outdir / "scene_diagnostics.csv"
+        if f.is_file():
+            d = read_series(f)
+            ax[0].plot(d["time"] / YR, d["r_st"] / PC, "k:", lw=1, label="Sedov-Taylor bound")
+    titles = ("forward shock, contact, reverse shock [pc]",
+              "mode-m amplitude of the ejecta fraction, contact..forward shock (thin: noise)",
+              "mode-m amplitude of the density contrast, same shell",
+              "mixing-layer width [pc]")
+    for a, title in zip(ax, titles):
+        a.set_title(title, fontsize=9)
+        a.set_xlabel("t [yr]")
+        a.grid(alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=7)
+    return common.save_figure(fig, path)
+
+
+def study(outdir: Path, schemes=SCHEMES, generalised: bool = False, ejecta: int | None = None,
+          placement: str | None = None, delta: float | None = None, quick: bool = False,
+          threads: int | None = None, reuse: bool = False, t_end_yr: float | None = None,
+          log=print) -> dict:
+    from pysph_iad.scenes.snr.remnant import profile_figure
+    from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    cases = [(s, False) for s in schemes] + ([("iad0", True)] if generalised else [])
+    runs: dict[str, common.CaseRun] = {}
+    results: dict[str, dict] = {}
+    for scheme, gen in cases:
+        name = case_name(scheme, gen)
+        cfg = case_config(scheme, gen, ejecta, placement, delta, quick, t_end_yr)
+        c = common.run_case(cfg, outdir / "runs" / name, threads, reuse, done_file="snr_report.json")
+        runs[name] = c
+        results[name] = c.report | {"wall_s": c.wall, "steps": c.report.get("steps", c.steps)}
+        r = results[name]
+        log(f"{name:17s} N = {r['n']}, {r['steps']} steps, {c.wall:.0f} s: |dE|/E0 "
+            f"{r['de_e0']:.1e}, R_fs {r['r_fs_pc']:.2f} pc, RT mode {r['rt_mode_fraction']:.3f} "
+            f"(noise {r['rt_noise']:.3f}), mixing width {r['mix_width_pc']:.2f} pc")
+    first = next(iter(runs.values())).cfg
+    p = first.scene
+    note = (f"snr-study: {p.ejecta_placement} ejecta, {p.ejecta_particles} particles requested, "
+            f"mass_ratio {p.mass_ratio:g}, perturbation m = {p.perturb_mode}, delta = "
+            f"{p.perturb_delta:g} km/s, nb = {first.sph.nb:g}{' (--quick: a smoke test, not a measurement)' if quick else ''}.")
+    written = write_tables(results, outdir, note)
+    written.append(figure_slices(runs, outdir / "snr_fig4.png"))
+    for name, c in runs.items():
+        last = latest_snapshot(c.outdir)
+        if last is not None:
+            st = read_snapshot(last)[0]
+            written.append(profile_figure(c.cfg, st, outdir / f"snr_fig6_{name}.png",
+                                          title=f"{name}, t = {st.time / YR:.0f} yr (the paper's Fig. 6)"))
+    written.append(figure_growth(runs, outdir / "snr_growth.png"))
+    for f in written:
+        log(f"wrote {f}")
+    return {"results": results, "files": written}
+
+
+def main(argv: list[str]) -> int:
+    ap = common.study_parser(
+        "snr-study",
+        "Supernova remnant (the paper's section 3.1): run inputs/snr.nml with each scheme; "
+        "write Table 1 (beside the paper's), Figs. 4 and 6 and the Rayleigh-Taylor growth curves.")
+    ap.add_argument("--schemes", nargs="+", default=list(SCHEMES),
+                    choices=["std", "iad0", "iad0_vector", "hybrid"])
+    ap.add_argument("--generalised", action="store_true",
+                    help="also iad0 with generalised volume elements")
+    ap.add_argument("--ejecta", type=int, default=None, metavar="N",
+                    help="ejecta particles (default: the namelist's; the paper: 257776)")
+    ap.add_argument("--placement", choices=["random", "stretched"], default=None)
+    ap.add_argument("--delta", type=float, default=None, metavar="KM_S",
+                    help="perturbation amplitude (default: the namelist's 500; 0: models A/C)")
+    ap.add_argument("--t-end-yr", type=float, default=None, metavar="YR")
+    ap.add_argument("--quick", action="store_true",
+                    help=f"{QUICK['ejecta_particles']} ejecta particles, {QUICK['t_end_yr']:g} yr, "
+                    f"nb = {QUICK['nb']:g} (a smoke test, not a measurement)")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep finished runs in DIR/runs (an snr_report.json present)")
+    a = ap.parse_args(argv)
+    if a.ejecta is not None and a.ejecta < 100:
+        raise PysphError("--ejecta must be >= 100")
+    study(a.output, tuple(a.schemes), a.generalised, a.ejecta, a.placement, a.delta, a.quick,
+          a.threads, a.reuse, a.t_end_yr, log=lambda msg: print(msg, flush=True))
+    return 0
