@@ -2,7 +2,7 @@
 memory, and what does one step cost?
 
 Builds ``inputs/snr.nml`` with 257,776 ejecta particles and ``mass_ratio`` 4.7 (which gives
-the paper's 10 pc box an 85^3-cell bcc lattice: 1,223,105 ambient particles after the cut, the
+the paper's 10 pc box an 85^3-cell bcc lattice: 1,223,082 ambient particles after the cut, the
 nearest whole-cell lattice to the paper's 1,206,576), ``relax = 'none'`` by default (the
 relaxation costs about one step per relaxation step: ``--relax-steps K`` times K of them),
 then times the first force evaluation (which also converges h from the set-up's guesses)

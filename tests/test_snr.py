@@ -153,10 +153,11 @@ def snr_run(ejecta: int):
 
 
 def test_small_remnant_energy_and_forward_shock():
-    """Energy conserved to 1e-3 over the run (measured 3.7e-4); the forward shock at 200 yr
-    within 10% of the Sedov-Taylor radius of the ejecta's energy (measured 0.99: the coarse
-    kernel, h ~ 0.9 pc, spreads the shock outward by about what the young remnant lags behind
-    the law), and within 5% of the run with twice the particles."""
+    """Energy conserved to 1e-3 over the run (measured 5.2e-4; 3.3e-4 at twice the particles);
+    the forward shock at 200 yr (age 263 yr) within 10% of the Sedov-Taylor radius of the
+    ejecta's energy (measured 0.981; 0.947 at twice the particles: the coarse kernel, h ~ 0.9
+    pc, spreads the shock outward by about what the young remnant lags behind the law), and
+    within 5% of the run with twice the particles (measured 3.5%, inward)."""
     cfg, out, res = snr_run(SMALL)
     rep = res.report
     assert rep is not None and rep["time_yr"] == pytest.approx(T_RUN_YR)
@@ -184,3 +185,20 @@ def test_origins_survive_a_restart_bit_exactly(tmp_path):
         assert x.dtype == y.dtype and np.array_equal(x, y), name
     assert a.origin.dtype == np.int8
     assert np.array_equal(a.origin, (a.ids <= SMALL).astype(np.int8))
+
+
+def test_snr_study_quick_writes_table1_and_figures(tmp_path):
+    """`snr-study --quick` (two schemes here): Table 1 beside the paper's |dE|/E0, Figs. 4
+    and 6 and the growth curves are written; a smoke test of the study, not a measurement."""
+    import json
+    from pysph_iad.studies import command
+    assert command("snr-study")(["--quick", "--schemes", "std", "iad0", "--t-end-yr", "30",
+                                 "--threads", "2", "--output", str(tmp_path)]) == 0
+    rows = {r["case"]: r for r in json.loads((tmp_path / "snr_table1.json").read_text())}
+    assert set(rows) == {"std", "iad0"}
+    assert rows["iad0"]["paper_de_e0"] == 6.5e-3 and rows["std"]["paper_de_e0"] == 1.3e-2
+    for r in rows.values():
+        assert 0 <= r["de_e0"] < 1e-2 and r["n_ejecta"] == 300 and r["time_yr"] == pytest.approx(30)
+    for name in ("snr_table1.md", "snr_fig4.png", "snr_fig6_std.png", "snr_fig6_iad0.png",
+                 "snr_growth.png"):
+        assert (tmp_path / name).stat().st_size > 0, name

@@ -34,7 +34,7 @@ from pysph_iad.studies import common
 NAMELIST = "snr.nml"
 SCHEMES = ("std", "iad0", "iad0_vector")
 PAPER_DE = {"iad0": 6.5e-3, "std": 1.3e-2}      # Table 1's |dE|/E0 at 698 yr
-QUICK = {"ejecta_particles": 300, "t_end_yr": 60.0, "nb": 50.0}
+QUICK = {"ejecta_particles": 300, "t_end_yr": 60.0, "nb": 50.0, "relax_max_steps": 10}
 _STYLE = {"iad0": dict(color="C3", ls="-"), "std": dict(color="C0", ls="--"),
           "iad0_vector": dict(color="C2", ls="-"), "hybrid": dict(color="C1", ls="-."),
           "iad0_generalised": dict(color="C4", ls=":")}
@@ -54,6 +54,7 @@ def case_config(scheme: str, generalised: bool = False, ejecta: int | None = Non
         ejecta = ejecta or QUICK["ejecta_particles"]
         t_end_yr = t_end_yr or QUICK["t_end_yr"]
         over["sph"]["nb"] = QUICK["nb"]
+        over["snr"]["relax_max_steps"] = QUICK["relax_max_steps"]
     if ejecta is not None:
         over["snr"]["ejecta_particles"] = int(ejecta)
     if placement is not None:
@@ -125,11 +126,10 @@ def figure_slices(runs: dict[str, common.CaseRun], path: Path) -> Path:
         if not snaps:
             continue
         t_end = c.cfg.run.t_end
-        states = [read_snapshot(s) for s in snaps]
-        times = np.array([m.time for _, m in states])
-        picks = [int(np.argmin(np.abs(times - 0.5 * t_end))), len(states) - 1]
-        for j, k in enumerate(picks):
-            st, meta = states[k]
+        # snapshot k of dt_snap spacing is at k dt_snap: the one nearest t_end/2, and the last
+        half = min(len(snaps) - 1, int(round(0.5 * t_end / c.cfg.dt_snap)))
+        for j, k in enumerate((half, len(snaps) - 1)):
+            st, meta = read_snapshot(snaps[k])
             pic = pictures(c.cfg, st, meta)[0]
             rend = render_picture(st, meta, pic, c.cfg, npix=256)
             w = pic.width / PC

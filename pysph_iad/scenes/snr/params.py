@@ -11,10 +11,11 @@ from pysph_iad.namelist import param
 
 @dataclass(frozen=True, kw_only=True)
 class SnrParams:
-    """A Type Ia supernova remnant (the paper's section 3.1, Table 1, Figs. 4-6): exponential
-    ejecta (eqs. 19-21) expanding homologously into a uniform ambient medium (a bcc lattice
-    filling the &domain box, the ejecta sphere cut out), no gravity, cgs units. The run's time
-    starts at 0 when the ejecta are t0 old (their age is t0 + t)."""
+    """A Type Ia supernova remnant in a uniform medium, no gravity, cgs (the paper's section 3.1).
+
+    Exponential ejecta (eqs. 19-21) expanding homologously into a uniform ambient medium (a
+    bcc lattice filling the &domain box, the ejecta sphere cut out). The run's time starts at
+    0 when the ejecta are t0 old (their age is t0 + t)."""
     ejecta_particles: int = param(4000, doc="Number of equal-mass ejecta particles (the paper: "
                                   "257,776; 'stretched': N differs by < one lattice shell).",
                                   min=100, max=100000000)
@@ -61,8 +62,9 @@ class SnrParams:
     perturb_delta: float = param(500.0, doc="Amplitude delta of eq. 22 (the paper's models B: "
                                  "500; 0: no perturbation, its models A and C).", units="km/s", min=0)
     seed: int = param(1, doc="Seed of the random placement (and of the lattice's rotation).", min=0)
-    mix_threshold: float = param(0.1, doc="Mixing layer: the radial range where the shell-mean "
-                                 "ejecta and ambient mass fractions both exceed this.", min=0,
+    mix_threshold: float = param(0.1, doc="Mixing layer: the radial range about the contact "
+                                 "where the shell-mean ejecta and ambient mass fractions both "
+                                 "exceed this.", min=0,
                                  min_exclusive=True, max=0.5)
     box_margin: float = param(1.0, doc="Set-up check: the box's half-side must exceed this times "
                               "the Sedov-Taylor radius of the forward shock at t_end (an upper "

@@ -442,6 +442,8 @@ def profile_figure(cfg: Config, state: ParticleState, path: Path, title: str = "
     axes[0].set_yscale("log")
     axes[0].legend(fontsize=7, markerscale=20)
     axes[1].set_xlabel("r [pc]")
+    half = min(0.5 * (cfg.domain.box_hi[k] - cfg.domain.box_lo[k]) for k in range(3))
+    axes[1].set_xlim(0.0, 1.05 * half / PC)      # (the box's corners lie beyond: ambient)
     axes[0].set_title(title or f"snr {cfg.sph.scheme}, t = {state.time / YR:.0f} yr")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
