@@ -48,7 +48,8 @@ class SnrParams:
                                   "models A, B); 'stretched': a close-packed lattice stretched "
                                   "radially to the mass profile (Herant 1992; the paper's models C).")
     relax: str = param("tangential", choices=("tangential", "none"),
-                       doc="Relaxation of the ejecta before the run: 'tangential', damped motion "
+                       doc="Relaxation of the random ejecta before the run (a stretched lattice "
+                       "is not relaxed): 'tangential', damped motion "
                        "under their own SPH pressure forces with the radial components removed "
                        "(radii, hence the mass profile, kept exactly), or 'none'.")
     relax_tol: float = param(0.05, doc="Stop the relaxation when the rms tangential acceleration "

@@ -28,7 +28,7 @@ density, mass-weighted ejecta fraction f and mean radial velocity):
   outward of the peak (linear between bins; so it does not depend on how far a coarse run
   resolves the compression of 4);
 * contact r_cd: scanning inward from r_fs, where f rises through 1/2;
-* reverse shock r_rs: scanning outward from the centre over the ejecta's bins (>= 3
+* reverse shock r_rs: scanning outward from the centre over the ejecta's bins (>= 10
   particles), where their mean v_r falls below 0.9 of free expansion, r/(t0 + t);
 * Rayleigh-Taylor growth: in the shell r_cd <= r <= r_fs, the amplitude of angular mode m
   (perturb_mode) of the ejecta mass fraction, |2 sum m_i o_i e^(i m theta_i)| / sum m_i (o_i
@@ -58,6 +58,8 @@ from pysph_iad.state import ParticleState
 R_BAR = 2.5 * PC          # Table 1 normalises the centre-of-mass drift by 2.5 pc
 FS_ONSET = 1.2            # forward shock: the jump starts where the density exceeds this x rho_AM
 RS_FRACTION = 0.9         # reverse shock: ejecta v_r below this x free expansion
+RS_MIN_COUNT = 10         # ... in bins of at least this many ejecta particles (the centre's few
+                          # particles' mean v_r is noisy: with 3 it fell below 0.9 at 380 yr)
 PAPER_TABLE1 = {          # model: (scheme, perturbation, |dE|/E0), at 698 yr
     "C1": ("iad0", "stretched", 6.5e-3), "C2": ("std", "stretched", 1.3e-2)}
 
@@ -271,7 +273,7 @@ def shock_radii(cfg: Config, state: ParticleState, prof: dict | None = None) -> 
                 break
     age = cfg.scene.t0 + state.time
     ratio = prof["vr_ej"] * age / np.maximum(r, 1e-300)
-    good = prof["count_ej"] >= 3
+    good = prof["count_ej"] >= RS_MIN_COUNT
     prev = None
     for k in range(r.size):
         if not good[k]:
