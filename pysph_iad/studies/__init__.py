@@ -18,6 +18,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                         "[--quick] [--particles N] [--reuse] --output DIR"),
     "accuracy-study": ("pysph_iad.studies.accuracy",
                        "[--quick] [--scenes S ...] [--methods M ...] [--reuse] --output DIR"),
+    "snr-study": ("pysph_iad.studies.snr",
+                  "[--quick] [--schemes S ...] [--ejecta N] [--reuse] --output DIR"),
 }
 
 
