@@ -80,6 +80,9 @@ class Run:
         self.quiet = quiet
         self.step = Step.from_config(cfg)
         self.scene = scene_for(cfg.run.scene)
+        extra = self.scene.terms(cfg)    # the scene's own force terms (an external field, walls)
+        if extra:
+            self.step = self.step.with_terms([*self.step.terms, *extra])
         self.snapshots: list[Path] = []
         self.written_step: int | None = None  # step of the newest regular snapshot
         self.criterion = "courant"            # what limits state.dt (stored in snapshots)

@@ -222,3 +222,10 @@ BLOCK_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
     Field("active", np.int8, _S, "scratch", None, "",
           doc="block steps: 1 for the particles updated by the current evaluation"),
 ))
+#: Particles held fixed (``frozen`` = 1): the boundary layers of a scene with walls (the
+#: Rayleigh-Taylor box's top and bottom), each with its set-up position, zero velocity and
+#: constant u; the :class:`pysph_iad.terms.external.Frozen` term zeroes their rates.
+FROZEN_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("frozen", np.int8, _S, "evolved", "FrozenFlags", "",
+          doc="1 for a particle held fixed (a wall layer), 0 for the gas"),
+))

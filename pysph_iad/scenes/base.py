@@ -23,6 +23,8 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
 ``pictures(cfg, state, meta) -> [Picture]``   ``plot`` and ``frames``: the kernel-rendered
                                               slices / projections to draw (default: the
                                               density slice, and in 3D the column density)
+``terms(cfg) -> [Term]``                      the driver: force terms appended to the step's
+                                              own (an external field, frozen walls)
 ``metrics``, ``profile``                      ``compare``: table columns, the quantity drawn
 ============================================  ==================================================
 
@@ -196,6 +198,11 @@ class Scene:
         ``plot`` and ``frames`` draw, the scene's paper figures."""
         return default_pictures(cfg.domain.ndim)
 
+    def terms(self, cfg: "Config") -> list:
+        """Force terms (:class:`pysph_iad.terms.base.Term`) the scene adds after the step's own
+        (hydro, ...): an external field, frozen wall particles. Default: none."""
+        return []
+
     # ---------------------------------------------------------------- helpers
     def check(self, cfg: "Config") -> None:
         """Raise the ConfigError of cross_check's first problem (for set-ups handed a
@@ -244,6 +251,10 @@ class ModuleScene(Scene):
     def pictures(self, cfg, state, meta):
         fn = getattr(self.module(), "pictures", None)
         return fn(cfg, state, meta) if fn is not None else super().pictures(cfg, state, meta)
+
+    def terms(self, cfg):
+        fn = getattr(self.module(), "terms", None)
+        return fn(cfg) if fn is not None else []
 
 
 def lazy_attributes(package: str, implementation: str) -> Callable[[str], Any]:

@@ -5,6 +5,9 @@ are the models; a scene lists the ones it needs in its terms.
 
 * :class:`Braking`: the drag F = -k(t) m v of the paper's eq. 23 (k = k0/(P + t) for t <= P,
   0 after), which brings a binary into corotation before it is released.
+* :class:`UniformGravity`: a uniform field g (the Rayleigh-Taylor box), with its work.
+* :class:`Frozen`: particles held fixed (wall layers): their acceleration and du/dt zeroed
+  once every other term has applied, so they keep their set-up position, zero velocity and u.
 """
 from __future__ import annotations
 
@@ -51,3 +54,45 @@ class Braking(Term):
         """dE/dt = -k sum m v.v: the energy the drag removes (negative)."""
         k = self.rate(state.time)
         return -k * float(np.einsum("i,ij,ij->", state.mass, state.vel, state.vel)) if k > 0 else 0.0
+
+
+@dataclass
+class UniformGravity(Term):
+    """dv/dt = g, uniform and constant (``g`` a 3-vector; the Rayleigh-Taylor scene has
+    g = (0, -g, 0)). Its power sum m v.g is returned by ``energy_rate``, so that e_kin + e_int
+    minus the integrated work is conserved (its potential, -g.x per unit mass, is not in the
+    state's ``phi``: that is the self-gravity's). The hydro term's force criterion takes the
+    total acceleration, gravity included, so it needs no time-step limit of its own."""
+
+    g: tuple[float, float, float]
+    name = "uniform_gravity"
+
+    def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
+        state.acc += np.asarray(self.g, dtype=np.float64)
+
+    def energy_rate(self, state: ParticleState) -> float:
+        """dE/dt = sum m v.g over the moving particles (frozen ones have v = 0)."""
+        return float(np.einsum("i,ij,j->", state.mass, state.vel, np.asarray(self.g, dtype=np.float64)))
+
+
+@dataclass
+class Frozen(Term):
+    """Particles with ``frozen`` = 1 are held fixed: in ``finish`` (after every term has
+    applied, before the time step) their acceleration and du/dt are set to 0, so with zero
+    velocity at set-up they keep their position and u for ever. They still take part in the
+    density and the pair forces of the others: the usual SPH wall of frozen particles
+    (a layer thicker than the kernel's reach). Must be the last term (its ``finish`` after
+    the others'). Its particles take no part in the energy budget: they do no work."""
+
+    name = "frozen"
+    fields: tuple[str, ...] = ("frozen",)
+    moves_particles: bool = False
+
+    def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
+        pass
+
+    def finish(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
+        held = state.frozen != 0
+        if held.any():
+            state.acc[held] = 0.0
+            state.dudt[held] = 0.0
