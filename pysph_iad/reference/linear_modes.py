@@ -14,7 +14,7 @@ sigma = k |dv| sqrt(rho1 rho2) / (rho1 + rho2) (Chandrasekhar 1961, section 101)
 
 Rayleigh-Taylor (gravity -g y_hat, no flow): the vertical velocity v(y) exp(ikx + sigma t)
 obeys (rho v')' - k^2 rho v = -(g k^2 / sigma^2) rho' v with v = 0 at walls; sigma^2 is the
-largest eigenvalue of B^-1 C, C = -g k^2 rho'. For a sharp interface far from the walls,
+largest eigenvalue of C v = sigma^2 B v, C = -g k^2 rho' (B symmetric negative definite). For a sharp interface far from the walls,
 sigma = sqrt(A k g), A = (rho_h - rho_l)/(rho_h + rho_l) the Atwood number.
 
 Both are incompressible: the scenes' sound speeds are 1.4-2 (KH) and 1.1-1.9 (RT) against flow
@@ -79,7 +79,7 @@ def rt_rate(k: float, g: float, rho: Callable[[np.ndarray], np.ndarray], y_lo: f
             n: int = 800) -> float:
     """The incompressible RT growth rate sigma of density rho(y) under gravity -g y_hat between
     walls at y_lo and y_hi (v = 0 there), n grid points."""
-    from scipy.linalg import eigvals
+    from scipy.linalg import eigh
 
     dy = (y_hi - y_lo) / (n + 1)
     y = y_lo + np.arange(1, n + 1) * dy             # interior points; v = 0 on the walls
@@ -87,7 +87,8 @@ def rt_rate(k: float, g: float, rho: Callable[[np.ndarray], np.ndarray], y_lo: f
     b = _second_derivative_operator(rho(yh), dy, False) - k**2 * np.diag(rho(y))
     rho_h = rho(yh)
     drho = (rho_h[1:] - rho_h[:-1]) / dy
-    cmat = -g * k**2 * np.diag(drho)
-    s2 = eigvals(np.linalg.solve(b, cmat))
-    s2 = s2[np.isfinite(s2)].real
-    return float(np.sqrt(s2.max())) if s2.size and s2.max() > 0 else 0.0
+    # C v = sigma^2 B v with B symmetric negative definite: the symmetric-definite problem
+    # C v = -sigma^2 (-B) v
+    lam = eigh(-g * k**2 * np.diag(drho), -b, eigvals_only=True)
+    s2 = -lam
+    return float(np.sqrt(s2.max())) if s2.max() > 0 else 0.0

@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                            "[--quick] [--nside N] [--nb NB ...] [--reuse] --output DIR"),
     "polytrope-study": ("pysph_iad.studies.polytrope",
                         "[--quick] [--particles N] [--reuse] --output DIR"),
+    "instability-study": ("pysph_iad.studies.instability",
+                          "[--quick] [--reuse] [--scenes noh kelvin_helmholtz rayleigh_taylor] --output DIR"),
 }
 
 

@@ -94,7 +94,7 @@ def measure(cfg: Config, state: ParticleState) -> dict[str, float]:
     * ``l1_post``: mean |rho - rho_post| / rho_post over the particles with r < 0.9 r_s (the
       whole post-shock region, the wall-heating dip included); ``l1_plateau`` the same over
       0.3 r_s < r < 0.9 r_s (the dip left out);
-    * ``l1_pre``: mean |rho - rho_exact| / rho_exact over 1.1 r_s < r < r_measure;
+    * ``l1_pre``: mean |rho - rho_exact| / rho_exact over 1.25 r_s < r < r_measure;
     * ``shock_radius``: where the radially binned mean density (bins of r_s/40) falls through
       the midpoint of rho_post and the pre-shock density at r_s (rho0 (1 + v0 t/r_s)^(d-1));
       ``shock_radius_error`` relative to r_s;
@@ -117,7 +117,7 @@ def measure(cfg: Config, state: ParticleState) -> dict[str, float]:
         return out
     post = r < 0.9 * r_s
     plateau = (r > 0.3 * r_s) & post
-    pre = (r > 1.1 * r_s) & (r < r_meas)
+    pre = (r > 1.25 * r_s) & (r < r_meas)
     rho_ex = exact_profiles(cfg, t, r)["density"]
     out["l1_post"] = float(np.mean(np.abs(state.rho[post] - rho_post)) / rho_post)
     out["l1_plateau"] = float(np.mean(np.abs(state.rho[plateau] - rho_post)) / rho_post)
