@@ -116,3 +116,117 @@ def test_kh_eigenvalue_solver_tends_to_the_sharp_layer_rate() -> None:
     assert r[0] < r[1] < sharp
     extrap = 2 * r[1] - r[0]
     assert extrap == pytest.approx(sharp, rel=0.04), (r, sharp)
+
+
+# ---------------------------------------------------------------- the scenes, small
+@cache
+def scene_run(filename: str, key: str, overrides: tuple) -> tuple:
+    """Run a shipped namelist with overrides (a tuple of (group, key, value)) once per session:
+    (cfg, folder, report)."""
+    over: dict = {}
+    for g, k, v in overrides:
+        over.setdefault(g, {})[k] = list(v) if isinstance(v, tuple) else v
+    cfg = case_config(filename, over)
+    out = Path(tempfile.mkdtemp(prefix=f"scenes2d_{key}_"))
+    case = run_case(cfg, out, threads=2)
+    return cfg, out, case.report
+
+
+#: Noh at nside 60 over a disc of R = 1.1 (4,000 particles) to t = 0.6: the gas's edge ends
+#: at 0.5, 4 smoothing lengths beyond the measured r < 0.3
+NOH_SMALL = (("noh", "nside", 66), ("noh", "radius", 1.1), ("domain", "box_lo", (-1.1, -1.1)),
+             ("domain", "box_hi", (1.1, 1.1)))
+
+
+def test_noh_small_post_shock_density_and_shock_position() -> None:
+    """iad0 at 66 points across 2.2 (the shipped spacing x 1.5): measured plateau density
+    (median over 0.3-0.9 r_s) 13.1 of 16, shock radius 13.5% beyond t/3, centre density 5.2
+    (the wall-heating dip, 68%) with u 3.8 u_post; at the shipped size (nside 100) 14.5, +7.6%,
+    dip 63%: the errors shrink with resolution, as SPH's Noh does (the dip's missing mass is
+    what puts the shock ahead). Bounds: plateau within 25% of 16 and below it, shock within
+    0-20% ahead, a dip of 40-85% with u at the centre above u_post (wall heating is there:
+    a centre at 16 or a cold centre would be a different code), and the pre-shock gas
+    (1.25-1.5 r_s) within 20% of rho0 (1 + t/r) (measured 13%: the shock's foot, two smoothing
+    lengths wide here, reaches into it)."""
+    cfg, out, rep = scene_run("noh2d.nml", "noh", NOH_SMALL)
+    assert rep["edge_margin_h"] > 3.0, rep["edge_margin_h"]
+    assert 0.75 * 16 < rep["rho_plateau"] < 16.0, rep["rho_plateau"]
+    assert 0.0 < rep["shock_radius_error"] < 0.20, rep["shock_radius_error"]
+    assert 0.40 < rep["centre_dip"] < 0.85 and rep["u_centre_excess"] > 0.5, rep
+    assert rep["l1_pre"] < 0.20, rep["l1_pre"]
+    assert (out / "noh_errors.json").is_file()
+
+
+#: KH scaled by 2 in length (one wavelength of 1 in the unit box, layers 0.05 wide, 32 particles
+#: per unit length at rho1: the shipped run's resolution per wavelength and per layer width,
+#: a quarter of its particles); the fit over t = 0.6-2.0 (the shipped 0.3-1.0, doubled)
+KH_SMALL = (("kelvin_helmholtz", "nside", 32), ("kelvin_helmholtz", "wavelength", 1.0),
+            ("kelvin_helmholtz", "delta", 0.05), ("kelvin_helmholtz", "fit_start", 0.6),
+            ("kelvin_helmholtz", "fit_end", 2.0), ("run", "t_end", 2.0))
+
+
+def test_kh_seeded_mode_grows_at_a_fraction_of_the_linear_rate() -> None:
+    """Measured at this size (iad0, Cullen-Dehnen switch): rate 0.90 against the smoothed
+    layer's incompressible 1.585 (ratio 0.57; the sharp layer's 2.96); the shipped run (nside 64,
+    two wavelengths) gives 1.61 against 3.02 (0.53), std 0.55. The SPH layer is the profile
+    smoothed again by the kernel (h = 1.2 delta here), and compressibility (Mach 0.25-0.35)
+    lowers the rate too, so the measured rate is below the linear one; the bounds, 0.3-1.1 of
+    it, say: it grows, at the linear rate's order, and never faster than linear theory allows
+    (a numerical instability would). The amplitude must also have grown 3x over the seed."""
+    cfg, out, rep = scene_run("kelvin_helmholtz.nml", "kh", KH_SMALL)
+    assert rep["rate_smooth"] == pytest.approx(1.585, rel=0.01)
+    assert 0.3 < rep["rate_over_smooth"] < 1.1, rep
+    assert rep["amplitude"] > 3 * cfg.scene.amplitude, rep["amplitude"]
+    assert rep["fit_residual"] < 0.1, rep["fit_residual"]
+
+
+def test_kh_unseeded_box_stays_at_noise_level() -> None:
+    """The same box without the seed: the mode's amplitude stays at the lattice's noise, 3.3e-5
+    at most (measured), against 0.035 seeded; bound 1e-3 (a tenth of the seed). A set-up out
+    of pressure balance across the layers (u from the wrong density), or a layer the lattice
+    does not follow, would drive it to the seed's order."""
+    cfg, out, rep = scene_run("kelvin_helmholtz.nml", "kh_unseeded",
+                              KH_SMALL + (("kelvin_helmholtz", "amplitude", 0.0),))
+    assert rep["amplitude_max"] < 1e-3, rep["amplitude_max"]
+
+
+#: RT scaled by 2 in length: the unit box with one wavelength of 1, an interface 0.05 wide,
+#: 32 particles per unit length in the light gas (the shipped resolution per wavelength and per
+#: interface width; 1,540 gas and 870 frozen particles), walls half a wavelength away (the
+#: linear rate includes them), to t = 4, the fit over 1-4
+RT_SMALL = (("domain", "box_hi", (1.0, 1.0)), ("rayleigh_taylor", "nside", 32),
+            ("rayleigh_taylor", "wavelength", 1.0), ("rayleigh_taylor", "delta", 0.05),
+            ("rayleigh_taylor", "fit_start", 1.0), ("rayleigh_taylor", "fit_end", 4.0),
+            ("run", "t_end", 4.0))
+
+
+def test_rt_seeded_mode_grows_at_a_fraction_of_the_linear_rate() -> None:
+    """Measured at this size (iad0, Cullen-Dehnen switch): rate 0.60 against the smoothed,
+    walled interface's incompressible 0.808 (ratio 0.74; sqrt(A k g) = 1.02), the amplitude 7x
+    its start; the shipped run (nside 64, two wavelengths) 0.50 against 1.147 (0.44), std 0.41,
+    generalised volumes 0.50. The kernel smooths the interface further (h = 0.6 delta here,
+    1.2 delta shipped) and slows the rate; the bounds, 0.3-1.1 of the linear rate, say: it
+    grows at the linear rate's order and never faster. The walls stay where they were."""
+    cfg, out, rep = scene_run("rayleigh_taylor.nml", "rt", RT_SMALL)
+    assert rep["rate_smooth"] == pytest.approx(0.808, rel=0.01)
+    assert 0.3 < rep["rate_over_smooth"] < 1.1, rep
+    assert rep["amplitude"] > 3 * rep["amplitude_0"], rep
+    assert rep["fit_residual"] < 0.1, rep["fit_residual"]
+    from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+    first = read_snapshot(out / "snapshot_0000.hdf5", ("frozen",))[0]
+    last = read_snapshot(latest_snapshot(out), ("frozen",))[0]
+    assert rep["n_frozen"] == int(first.frozen.sum()) > 0
+    f0, f1 = first.frozen == 1, last.frozen == 1
+    o0, o1 = np.argsort(first.ids[f0]), np.argsort(last.ids[f1])
+    np.testing.assert_array_equal(first.pos[f0][o0], last.pos[f1][o1])
+
+
+def test_rt_unseeded_box_stays_at_noise_level() -> None:
+    """The same box without the seed: the hydrostatic set-up's own imbalance seeds the mode at
+    the lattice's noise, which then grows at the instability's rate (measured: 0.63, the seeded
+    0.60) to 5.6e-5 by t = 4, against 0.036 seeded; bound 1e-3. A pressure that is not
+    hydrostatic (u from the wrong density, or walls that do not hold the column) would set
+    the whole box moving at the seed's order or more."""
+    cfg, out, rep = scene_run("rayleigh_taylor.nml", "rt_unseeded",
+                              RT_SMALL + (("rayleigh_taylor", "amplitude", 0.0),))
+    assert rep["amplitude_max"] < 1e-3, rep["amplitude_max"]
