@@ -216,9 +216,9 @@ BAD = [
      "did you mean 'iad0'?"),
     ("bad-ndim", RUN + "&domain ndim = 1 /", "domain", "ndim", "1 is not one of 2, 3"),
     ("unknown-scene", "&run scene = 'sedovv', t_end = 1 /", "run", "scene",
-     "'sedovv' is not one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave'; did you mean 'sedov'?"),
+     "'sedovv' is not one of 'kelvin_helmholtz', 'noh', 'pathscene', 'polytrope', 'rayleigh_taylor', 'sedov', 'thermal_wave'; did you mean 'sedov'?"),
     ("missing-scene", "&run t_end = 1 /", "run", "scene",
-     "required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave')"),
+     "required key is missing (one of 'kelvin_helmholtz', 'noh', 'pathscene', 'polytrope', 'rayleigh_taylor', 'sedov', 'thermal_wave')"),
     ("missing-t_end", "&run scene = 'sedov' /", "run", "t_end", "required key is missing"),
     ("nonexistent-path", "&run scene = 'pathscene', t_end = 1 /\n"
      "&pathscene initial_snapshot = 'no/such/snap.h5' /", "pathscene", "initial_snapshot",
