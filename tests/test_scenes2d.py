@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from functools import cache
 from pathlib import Path
+import shutil
 import tempfile
 
 import numpy as np
@@ -230,3 +231,36 @@ def test_rt_unseeded_box_stays_at_noise_level() -> None:
     cfg, out, rep = scene_run("rayleigh_taylor.nml", "rt_unseeded",
                               RT_SMALL + (("rayleigh_taylor", "amplitude", 0.0),))
     assert rep["amplitude_max"] < 1e-3, rep["amplitude_max"]
+
+
+def test_rt_restart_is_bit_exact_with_walls_and_gravity(tmp_path: Path) -> None:
+    """A tiny RT box (nside 16) to t = 0.2, and the same restarted from its t = 0.1 snapshot:
+    the scene's terms (gravity, frozen walls) and its field (frozen) come back from the
+    namelist and the snapshot, so the two end bit for bit alike, the amplitude series too."""
+    from pysph_iad.driver import run
+    from pysph_iad.io.snapshot import read_snapshot
+    cfg = case_config("rayleigh_taylor.nml", {"rayleigh_taylor": {"nside": 16},
+                                              "run": {"t_end": 0.2}, "output": {"dt_snap": 0.1}})
+    a, b = tmp_path / "a", tmp_path / "b"
+    run(cfg, output_dir=a, quiet=True)
+    shutil.copytree(a, b)
+    run(cfg, output_dir=b, restart=b / "snapshot_0001.hdf5", quiet=True)
+    sa = read_snapshot(a / "snapshot_0002.hdf5", ("frozen", "alpha"))[0]
+    sb = read_snapshot(b / "snapshot_0002.hdf5", ("frozen", "alpha"))[0]
+    assert sa.step == sb.step and sa.frozen.sum() > 0
+    for f in ("pos", "vel", "u", "rho", "h", "frozen", "alpha"):
+        np.testing.assert_array_equal(getattr(sa, f), getattr(sb, f))
+    assert (a / "scene_diagnostics.csv").read_text() == (b / "scene_diagnostics.csv").read_text()
+
+
+@pytest.mark.validation
+def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) -> None:
+    """``instability-study --quick`` (12 tiny runs, ~2 min): every run reaches t_end and the
+    three figures and the table are written, one row per run."""
+    import json
+    from pysph_iad.studies import command
+    assert command("instability-study")(["--quick", "--threads", "2", "--output", str(tmp_path)]) == 0
+    for name in ("noh_profiles.png", "kh_growth.png", "rt_growth.png", "instability_study.md"):
+        assert (tmp_path / name).is_file(), name
+    rows = json.loads((tmp_path / "instability_study.json").read_text())
+    assert len(rows) == 12 and {r["scene"] for r in rows} == {"noh", "kelvin_helmholtz", "rayleigh_taylor"}
