@@ -205,8 +205,9 @@ def test_rt_seeded_mode_grows_at_a_fraction_of_the_linear_rate() -> None:
     """Measured at this size (iad0, Cullen-Dehnen switch): rate 0.60 against the smoothed,
     walled interface's incompressible 0.808 (ratio 0.74; sqrt(A k g) = 1.02), the amplitude 7x
     its start; the shipped run (nside 64, two wavelengths) 0.50 against 1.147 (0.44), std 0.41,
-    generalised volumes 0.50 (why the shipped box, with its walls a wavelength away, lags its
-    linear rate more than this one is not understood yet). The kernel smooths the interface
+    generalised volumes 0.50 (the shipped box, k = 4 pi, lags more: consistent with SPH's
+    spurious surface tension at the density jump, whose weight against A g k grows with k at
+    a fixed number of particles per wavelength; README). The kernel smooths the interface
     further (h = 1.25 delta in the light gas, here and shipped) and slows the rate; the bounds,
     0.3-1.1 of the linear rate, say: it grows at the linear rate's order and never faster.
     The walls stay where they were."""
