@@ -17,7 +17,7 @@ obeys (rho v')' - k^2 rho v = -(g k^2 / sigma^2) rho' v with v = 0 at walls; sig
 largest eigenvalue of C v = sigma^2 B v, C = -g k^2 rho' (B symmetric negative definite). For a sharp interface far from the walls,
 sigma = sqrt(A k g), A = (rho_h - rho_l)/(rho_h + rho_l) the Atwood number.
 
-Both are incompressible: the scenes' sound speeds are 1.4-2 (KH) and 1.1-1.9 (RT) against flow
+Both are incompressible: the scenes' sound speeds are 1.4-2.0 (KH) and 1.3-2.1 (RT) against flow
 speeds 0.5 and growth rates of order 1, so compressibility lowers the rates a little; the
 scenes report their measured rates against these.
 """
