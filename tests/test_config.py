@@ -278,7 +278,8 @@ def test_missing_run_group_reports_both_required_keys() -> None:
     with pytest.raises(ConfigError) as info:
         config_from_text("&sph nb = 50 /", "x.nml")
     assert str(info.value).splitlines() == [
-        "x.nml: &run scene: required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave')",
+        "x.nml: &run scene: required key is missing (one of 'kelvin_helmholtz', 'noh', 'pathscene', "
+        "'polytrope', 'rayleigh_taylor', 'sedov', 'thermal_wave')",
         "x.nml: &run t_end: required key is missing"]
 
 
@@ -339,7 +340,10 @@ def test_config_module_does_not_import_scene_setups() -> None:
                       "pysph_iad.scenes.base", "pysph_iad.scenes.sedov",
                       "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
                       "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",
-                      "pysph_iad.scenes.polytrope.params"}
+                      "pysph_iad.scenes.polytrope.params", "pysph_iad.scenes.noh",
+                      "pysph_iad.scenes.noh.params", "pysph_iad.scenes.kelvin_helmholtz",
+                      "pysph_iad.scenes.kelvin_helmholtz.params", "pysph_iad.scenes.rayleigh_taylor",
+                      "pysph_iad.scenes.rayleigh_taylor.params"}
 
 
 def _imports(path: Path) -> set[str]:

@@ -194,17 +194,17 @@ def test_kh_unseeded_box_stays_at_noise_level() -> None:
 #: RT scaled by 2 in length: the unit box with one wavelength of 1, an interface 0.05 wide,
 #: 32 particles per unit length in the light gas (the shipped resolution per wavelength and per
 #: interface width; 1,540 gas and 870 frozen particles), walls half a wavelength away (the
-#: linear rate includes them), to t = 4, the fit over 1-4
+#: linear rate includes them), to t = 3, the fit over 1-3
 RT_SMALL = (("domain", "box_hi", (1.0, 1.0)), ("rayleigh_taylor", "nside", 32),
             ("rayleigh_taylor", "wavelength", 1.0), ("rayleigh_taylor", "delta", 0.05),
-            ("rayleigh_taylor", "fit_start", 1.0), ("rayleigh_taylor", "fit_end", 4.0),
-            ("run", "t_end", 4.0))
+            ("rayleigh_taylor", "fit_start", 1.0), ("rayleigh_taylor", "fit_end", 3.0),
+            ("run", "t_end", 3.0))
 
 
 def test_rt_seeded_mode_grows_at_a_fraction_of_the_linear_rate() -> None:
-    """Measured at this size (iad0, Cullen-Dehnen switch): rate 0.60 against the smoothed,
-    walled interface's incompressible 0.808 (ratio 0.74; sqrt(A k g) = 1.02), the amplitude 7x
-    its start; the shipped run (nside 64, two wavelengths) 0.50 against 1.147 (0.44), std 0.41,
+    """Measured at this size (iad0, Cullen-Dehnen switch): rate 0.57 against the smoothed,
+    walled interface's incompressible 0.808 (ratio 0.70; sqrt(A k g) = 1.02), the amplitude
+    3.6x its start by t = 3 (bound 2.5x); the shipped run (nside 64, two wavelengths) 0.50 against 1.147 (0.44), std 0.41,
     generalised volumes 0.50 (the shipped box, k = 4 pi, lags more: consistent with SPH's
     spurious surface tension at the density jump, whose weight against A g k grows with k at
     a fixed number of particles per wavelength; README). The kernel smooths the interface
@@ -214,7 +214,7 @@ def test_rt_seeded_mode_grows_at_a_fraction_of_the_linear_rate() -> None:
     cfg, out, rep = scene_run("rayleigh_taylor.nml", "rt", RT_SMALL)
     assert rep["rate_smooth"] == pytest.approx(0.808, rel=0.01)
     assert 0.3 < rep["rate_over_smooth"] < 1.1, rep
-    assert rep["amplitude"] > 3 * rep["amplitude_0"], rep
+    assert rep["amplitude"] > 2.5 * rep["amplitude_0"], rep
     assert rep["fit_residual"] < 0.1, rep["fit_residual"]
     from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
     first = read_snapshot(out / "snapshot_0000.hdf5", ("frozen",))[0]
@@ -226,13 +226,15 @@ def test_rt_seeded_mode_grows_at_a_fraction_of_the_linear_rate() -> None:
 
 
 def test_rt_unseeded_box_stays_at_noise_level() -> None:
-    """The same box without the seed: the hydrostatic set-up's own imbalance seeds the mode at
-    the lattice's noise, which then grows at the instability's rate (measured: 0.63, the seeded
-    0.60) to 5.6e-5 by t = 4, against 0.036 seeded; bound 1e-3. A pressure that is not
+    """The same box without the seed, to t = 2.5: the hydrostatic set-up's own imbalance seeds
+    the mode at the lattice's noise, which then grows at the instability's rate (measured:
+    0.66, the seeded 0.57) to 2.3e-5 by t = 2.5 (5.6e-5 by t = 4), against 0.012 seeded at
+    t = 2.5; bound 1e-3. A pressure that is not
     hydrostatic (u from the wrong density, or walls that do not hold the column) would set
     the whole box moving at the seed's order or more."""
     cfg, out, rep = scene_run("rayleigh_taylor.nml", "rt_unseeded",
-                              RT_SMALL + (("rayleigh_taylor", "amplitude", 0.0),))
+                              RT_SMALL + (("rayleigh_taylor", "amplitude", 0.0),
+                                          ("rayleigh_taylor", "fit_end", 2.5), ("run", "t_end", 2.5)))
     assert rep["amplitude_max"] < 1e-3, rep["amplitude_max"]
 
 

@@ -23,8 +23,8 @@ class RayleighTaylorParams:
                                min_exclusive=True)
     delta: float = param(0.025, doc="Width of the interface: rho = rho_l + (rho_h - rho_l) / "
                          "(1 + exp(-(y - y0)/delta)) (0: sharp).", units="code length", min=0)
-    amplitude: float = param(0.01, doc="Seed: v_y = amplitude cos(k x) exp(-k |y - y0|) and the "
-                             "divergence-free v_x = amplitude sin(k x) sign(y - y0) exp(-k |y - y0|) "
+    amplitude: float = param(0.01, doc="Seed: v_y = amplitude cos(k x) exp(-k abs(y - y0)) and the "
+                             "divergence-free v_x = amplitude sin(k x) sign(y - y0) exp(-k abs(y - y0)) "
                              "(0: unseeded, the noise test).", units="code velocity", min=0)
     wavelength: float = param(0.5, doc="Wavelength of the seeded mode (must divide the box "
                               "width).", units="code length", min=0, min_exclusive=True)
