@@ -140,7 +140,7 @@ NOH_SMALL = (("noh", "nside", 66), ("noh", "radius", 1.1), ("domain", "box_lo", 
 
 
 def test_noh_small_post_shock_density_and_shock_position() -> None:
-    """iad0 at 66 points across 2.2 (the shipped spacing x 1.5): measured plateau density
+    """iad0 at 66 points across 2.2 (5/3 of the shipped spacing): measured plateau density
     (median over 0.3-0.9 r_s) 13.1 of 16, shock radius 13.5% beyond t/3, centre density 5.2
     (the wall-heating dip, 68%) with u 3.8 u_post; at the shipped size (nside 100) 14.5, +7.6%,
     dip 63%: the errors shrink with resolution, as SPH's Noh does (the dip's missing mass is
