@@ -141,10 +141,10 @@ NOH_SMALL = (("noh", "nside", 66), ("noh", "radius", 1.1), ("domain", "box_lo", 
 
 def test_noh_small_post_shock_density_and_shock_position() -> None:
     """iad0 at 66 points across 2.2 (5/3 of the shipped spacing): measured plateau density
-    (median over 0.3-0.9 r_s) 13.1 of 16, shock radius 13.5% beyond t/3, centre density 5.2
+    (median over 0.3-0.9 r_s) 13.1 of 16, shock radius 13.7% beyond t/3, centre density 5.2
     (the wall-heating dip, 68%) with u 3.8 u_post; at the shipped size (nside 100) 14.5, +7.6%,
     dip 63%: the errors shrink with resolution, as SPH's Noh does (the dip's missing mass is
-    what puts the shock ahead). Bounds: plateau within 25% of 16 and below it, shock within
+    what puts the shock ahead: our reading). Bounds: plateau within 25% of 16 and below it, shock within
     0-20% ahead, a dip of 40-85% with u at the centre above u_post (wall heating is there:
     a centre at 16 or a cold centre would be a different code), and the pre-shock gas
     (1.25-1.5 r_s) within 20% of rho0 (1 + t/r) (measured 13%: the shock's foot, two smoothing
