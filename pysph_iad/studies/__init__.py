@@ -20,6 +20,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                        "[--quick] [--scenes S ...] [--methods M ...] [--reuse] --output DIR"),
     "snr-study": ("pysph_iad.studies.snr",
                   "[--quick] [--schemes S ...] [--ejecta N] [--reuse] --output DIR"),
+    "instability-study": ("pysph_iad.studies.instability",
+                          "[--quick] [--reuse] [--scenes noh kelvin_helmholtz rayleigh_taylor] --output DIR"),
 }
 
 
