@@ -46,7 +46,14 @@ class SceneMonitor:
         if not scene.monitor_columns:
             return cls(cfg, None, None)
         cols = ("step", "time") + tuple(scene.monitor_columns)
-        return cls(cfg, SeriesFile(outdir / "scene_diagnostics.csv", cols, restart_step), scene.monitor)
+        series = SeriesFile(outdir / "scene_diagnostics.csv", cols, restart_step)
+        first = None
+        if restart_step is not None:   # the scene's reference values (Lz0) from the first row
+            import csv
+            with series.path.open(newline="") as fh:
+                first = next(csv.DictReader(fh), None)
+        scene.monitor_reset(cfg, first)
+        return cls(cfg, series, scene.monitor)
 
     def append(self, state: ParticleState) -> None:
         if self.series is not None:
@@ -90,6 +97,10 @@ class Run:
         self.block: Block | None = None      # block steps: the current block (None: synchronised)
         self.updates = 0
         self.t_eval = self.t_book = 0.0     # block steps: evaluation and bookkeeping seconds
+        #: the work the external terms (Step.energy_rate: the braking force) did on the gas
+        #: since the start, by the trapezoid rule over each step; in diagnostics' e_work and
+        #: in every snapshot (a restart carries it on)
+        self.work = 0.0
 
     def log(self, msg: str) -> None:
         if not self.quiet:
@@ -101,7 +112,7 @@ class Run:
         write_snapshot(path, state, ndim=d.ndim, box_lo=d.box_lo, box_hi=d.box_hi, periodic=d.periodic,
                        namelist_text=self.namelist_text,
                        meta={"SnapshotIndex": index, "Scheme": self.cfg.sph.scheme, "Scene": self.cfg.run.scene,
-                             "DtCriterion": self.criterion,
+                             "DtCriterion": self.criterion, "ExternalWork": float(self.work),
                              **(self.block.meta() if self.individual and self.block is not None else {})})
         self.snapshots.append(Path(path))
         if name is None:
@@ -130,6 +141,7 @@ class Run:
         if restart is not None:
             snap_index = int(meta.meta.get("SnapshotIndex", 0)) + 1
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
+            self.work = float(meta.meta.get("ExternalWork", 0.0))
             if self.individual:
                 state.ensure_fields(blocksteps.BLOCK_FIELDS)
                 self.block = Block.from_meta(meta.meta)
@@ -165,7 +177,8 @@ class Run:
                 blocksteps.initialise(state, self.step)
             state.dt = report.dt
             self.criterion = report.dt_criterion
-            diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0, _bounds(report))
+            diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0, _bounds(report),
+                        self.work)
             monitor.append(state)
             self.write(state, snap_index)
             snap_index += 1
@@ -195,6 +208,7 @@ class Run:
                 dt, why = next_snap - state.time, "output"
             if t_end - state.time < dt:
                 dt, why = t_end - state.time, "t_end"
+            power0 = self.step.energy_rate(state)
             try:
                 new, report = kdk_step(state, self.step, dt)
             except RuntimeFailure as exc:
@@ -203,12 +217,13 @@ class Run:
             if bad:
                 self.fail(state, snap_index, bad)
             new.dt = report.dt
+            self.work += 0.5 * dt * (power0 + self.step.energy_rate(new))
             state = new
             steps += 1
             self.updates += state.n
             self.criterion = report.dt_criterion
             wall = time.perf_counter() - t_wall0
-            diag.append(state, dt, why, report.n_fallback, wall, _bounds(report))
+            diag.append(state, dt, why, report.n_fallback, wall, _bounds(report), self.work)
             monitor.append(state)
             if state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12):
                 self.write(state, snap_index)

@@ -222,3 +222,10 @@ BLOCK_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
     Field("active", np.int8, _S, "scratch", None, "",
           doc="block steps: 1 for the particles updated by the current evaluation"),
 ))
+#: The star tag of a multi-star scene (the white-dwarf merger, ``&run scene = 'wd_merger'``):
+#: which star a particle came from (1, 2; 0 untagged). Evolved: it identifies the particle, so
+#: snapshots and restarts carry it.
+STAR_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("star", np.int8, _S, "evolved", "StarID", "",
+          doc="the star the particle came from (1 or 2; 0: untagged)"),
+))

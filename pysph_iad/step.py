@@ -186,7 +186,8 @@ class Step:
     def from_config(cls, cfg) -> "Step":
         """The step a configuration describes: kernel, box, gradient scheme, EOS and the terms
         its groups switch on (hydro unless ``evolve = 'energy_only'``; self-gravity with
-        &gravity enabled; conduction with &conduction enabled)."""
+        &gravity enabled; conduction with &conduction enabled), then the scene's own
+        (``Scene.terms(cfg)``: the merger's braking)."""
         from pysph_iad.terms.conduction import Conduction
         from pysph_iad.terms.gravity import SelfGravity
         from pysph_iad.terms.hydro import Hydro
@@ -203,6 +204,11 @@ class Step:
                 terms.append(SelfGravity.from_config(cfg, kernel))
         if cfg.conduction.enabled:
             terms.append(Conduction.from_config(cfg))
+        if cfg.run.evolve == "full":   # the scene's own terms (an external force), last
+            from pysph_iad.scenes.base import find_scene
+            scene = find_scene(cfg.run.scene)
+            if scene is not None:
+                terms.extend(scene.terms(cfg))
         return cls(kernel, domain, GradientScheme(sph.scheme, sph.beta0, sph.iad_cond_min),
                    sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms, h_max=sph.h_max,
                    omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh, nb_floor=sph.nb_floor,

@@ -16,8 +16,13 @@ COLUMNS = ("step", "time", "dt", "dt_criterion", "e_kin", "e_int", "e_pot", "e_t
            # particles a tabulated EOS held at its table's edge in rho, T, Ye (0 otherwise)
            "eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye",
            # particles whose h the neighbour-count floor raised (&sph nb_floor)
-           "nb_floor_hits")
-BOUND_COLUMNS = COLUMNS[-7:]
+           "nb_floor_hits",
+           # the work external terms (the braking force) did on the gas since the start,
+           # integrated by the driver (trapezoid over each step of Step.energy_rate), and the
+           # budget e_tot - e_work that stays constant (both 0 / e_tot with no external term)
+           "e_work", "e_budget")
+BOUND_COLUMNS = COLUMNS[-9:-2]
+WORK_COLUMNS = COLUMNS[-2:]
 
 
 def conserved(state: ParticleState) -> dict[str, float]:
@@ -66,13 +71,14 @@ class DiagnosticsFile(SeriesFile):
         super().__init__(path, COLUMNS, restart_step)
 
     def append(self, state: ParticleState, dt: float, criterion: str, n_fallback: int, wall: float,
-               bounds: dict[str, int] | None = None) -> dict[str, float]:
+               bounds: dict[str, int] | None = None, e_work: float = 0.0) -> dict[str, float]:
         row: dict[str, object] = {"step": state.step, "time": state.time, "dt": dt, "dt_criterion": criterion}
         row.update(conserved(state))
         nn = state.nneigh
         row.update(nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()), nneigh_max=int(nn.max()),
                    iad_fallback=n_fallback, wall=wall)
         row.update({c: (bounds or {}).get(c, 0) for c in BOUND_COLUMNS})
+        row.update(e_work=float(e_work), e_budget=float(row["e_tot"]) - float(e_work))
         self.write_row(row)
         return row  # type: ignore[return-value]
 
@@ -104,5 +110,8 @@ def read_diagnostics(path: Path) -> dict[str, np.ndarray]:
     for c in BOUND_COLUMNS:     # files from before the bounds
         if c not in d:
             d[c] = np.zeros(d["step"].size)
+    if "e_work" not in d:       # files from before the external work was integrated
+        d["e_work"] = np.zeros(d["step"].size)
+        d["e_budget"] = d["e_tot"].copy()
     d["dt_criterion"] = d["dt_criterion"].astype(str)
     return {c: d[c] for c in COLUMNS}

@@ -12,3 +12,4 @@ from pysph_iad.groups import (register_scene_params, registered_scenes, scene_pa
 from pysph_iad.scenes.base import (ExactSolution, Metric, Scene, find_scene, get_scene,  # noqa: F401
                                    register_scene, scenes, unregister_scene)
 from pysph_iad.scenes import polytrope, sedov, thermal_wave  # noqa: E402,F401
+from pysph_iad.scenes import wd_merger  # noqa: E402,F401

@@ -13,8 +13,15 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
 ``fields``                                    the driver: ``state.ensure_fields(fields)`` after
                                               set-up; restarts require them in the snapshot
 ``setup(cfg, outdir) -> ParticleState``       the driver, for a new run (not on ``--restart``)
+``terms(cfg) -> [Term]``                      ``Step.from_config``: force terms the scene adds
+                                              to the step, after the configuration's (an
+                                              external force: the merger's braking); their
+                                              ``energy_rate`` enters diagnostics' ``e_work``
 ``monitor_columns``, ``monitor(cfg, state)``  the driver, every step: a row of
                                               ``scene_diagnostics.csv`` (only with columns)
+``monitor_reset(cfg, first)``                the driver, when that file opens: ``first``
+                                              None for a new run, else (a restart) its first
+                                              row (reference values such as Lz0)
 ``measure(cfg, state) -> dict``               ``compare`` (its table's ``metrics``), studies
 ``report(cfg, state, outdir) -> dict``        the driver, at t_end: write the scene's results
                                               (``RunResult.report``)
@@ -165,6 +172,12 @@ class Scene:
         """The initial particles. ``outdir``: the run's output folder (for set-up products)."""
         raise NotImplementedError(f"scene {self.name!r} defines no setup")
 
+    def terms(self, cfg: "Config") -> list:
+        """Force terms (:class:`pysph_iad.terms.base.Term`) the scene adds to every step of
+        its runs, after those the configuration switches on (default: none). An external
+        force's ``energy_rate`` is integrated by the driver into diagnostics' ``e_work``."""
+        return []
+
     def cross_check(self, cfg: "Config") -> list[Problem]:
         """Combinations of groups the scene cannot run with, as (group, key, message); called
         by the loader before any work. Keep it cheap (no set-up, no compiled code)."""
@@ -173,6 +186,11 @@ class Scene:
     def monitor(self, cfg: "Config", state: "ParticleState") -> dict[str, float]:
         """One row of ``scene_diagnostics.csv`` (the keys of ``monitor_columns``)."""
         return {}
+
+    def monitor_reset(self, cfg: "Config", first: "dict[str, str] | None") -> None:
+        """scene_diagnostics.csv opens: a new run (``first`` None) or a restart (``first``:
+        the row of the run's first step, as read back), for monitors that normalise by
+        values of the start."""
 
     def measure(self, cfg: "Config", state: "ParticleState") -> dict[str, Any]:
         """The scene's measurements of a state (errors against its exact solution, ...)."""
@@ -226,6 +244,11 @@ class ModuleScene(Scene):
 
     def monitor(self, cfg, state):
         return self.module().monitor(cfg, state)
+
+    def monitor_reset(self, cfg, first):
+        fn = getattr(self.module(), "monitor_reset", None)
+        if fn is not None:
+            fn(cfg, first)
 
     def measure(self, cfg, state):
         return self.module().measure(cfg, state)
