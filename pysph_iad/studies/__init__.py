@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                            "[--quick] [--nside N] [--nb NB ...] [--reuse] --output DIR"),
     "polytrope-study": ("pysph_iad.studies.polytrope",
                         "[--quick] [--particles N] [--reuse] --output DIR"),
+    "merger-study": ("pysph_iad.studies.merger",
+                     "[--quick] [--schemes iad0 std hybrid_gv] [--particles N] [--t-end T] [--reuse] --output DIR"),
 }
 
 
