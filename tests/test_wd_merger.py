@@ -169,3 +169,21 @@ def test_a_star_path_that_cannot_be_created_is_refused(star, tmp_path) -> None:
         merger_config(blocker / "sub" / "star.hdf5")
     assert err.value.key == "relaxed_star" and "cannot be created" in str(err.value)
     assert not (blocker / "sub").exists()
+
+
+def test_merger_study_quick_writes_series_summary_and_figures(tmp_path) -> None:
+    from pysph_iad.studies import command
+    out = tmp_path / "study"
+    assert command("merger-study")(["--quick", "--particles", "120", "--t-end", "1.0",
+                                    "--output", str(out), "--threads", "2"]) == 0
+    s = read_series(out / "merger_series.csv")
+    assert set(s["scheme"]) == {"iad0", "std"}
+    for scheme in ("iad0", "std"):
+        lz = s["lz_lz0"][s["scheme"] == scheme]
+        assert lz[0] == 1.0 and 0.7 < lz[-1] < 0.9      # braking (k0 0.5, P 3 s) acts for 1 s
+        assert (out / "stars" / f"star_{scheme}_120.hdf5").is_file()
+    md = (out / "merger_summary.md").read_text()
+    assert "| iad0 | 120 |" in md and "| std | 120 |" in md and "17,100 km" in md
+    for name in ("merger_fig12.png", "merger_fig14.png", "merger_summary.csv"):
+        assert (out / name).stat().st_size > 0
+    assert list((out / "pictures" / "std").glob("*_origin.png"))

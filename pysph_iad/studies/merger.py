@@ -131,8 +131,8 @@ def write_summary(results: list[dict], outdir: Path) -> list[Path]:
     lines = ["# White-dwarf merger: the schemes side by side", "",
              f"P = {results[0]['braking_period']:.4g} s (Keplerian period of the initial orbit "
              f"{results[0]['keplerian_period']:.4g} s). Lz drift after P: max |Lz/Lz(P) - 1| "
-             "from P to the Roche-lobe overflow (or the end). RL overflow: the first time 1e-3 "
-             "of a star's mass lies nearer the other star's centre. Mixing: mass fraction of the "
+             "from P to the Roche-lobe overflow (or the end). RL overflow: the first time 1 % "
+             "of the stars' mass lies nearer the other star's centre. Mixing: mass fraction of the "
              "innermost core_mass whose kernel neighbourhood holds 40-60 % of each star. Energy "
              "budget: max |(E - W) - (E0 - 0)| / |E0|, W the braking work.", "",
              head, "|" + "---|" * (head.count("|") - 1)]

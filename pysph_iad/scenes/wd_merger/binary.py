@@ -21,8 +21,9 @@ Per-step diagnostics (``scene_diagnostics.csv``, :func:`monitor`):
   drag: its time integral is what Lz may lose), ``braking_power`` = -k sum m v^2;
 * ``e_tot`` (kinetic + internal + potential; diagnostics.csv adds e_work and e_budget =
   e_tot - e_work, the braking work included);
-* ``transferred``: mass (Msun) of each star's particles nearer the other star's centre than
-  their own; ``unbound``: mass with v^2/2 + phi > 0 (v about the centre of mass);
+* ``transferred``: mass (Msun) of the particles nearer the other star's centre than their
+  own (both stars; Roche-lobe overflow: the first time it exceeds 1 % of the stars' mass);
+  ``unbound``: mass with v^2/2 + phi > 0 (v about the centre of mass);
 * ``iad_fallbacks`` (particles whose IAD matrix fell back to the vector form),
   ``few_neighbours`` (particles with fewer than half the target nb neighbours).
 
@@ -52,6 +53,8 @@ RELAXED_NAME = "relaxed_star.hdf5"
 PAPER_RL_SEPARATION = 1.71e9
 #: what the innermost-mass centres use
 INNER_FRACTION = 0.9
+#: the fraction of a star's mass on the other side that marks Roche-lobe overflow
+RL_TRANSFER = 0.01
 
 
 # ------------------------------------------------------------------ set-up
@@ -315,8 +318,9 @@ def series_summary(cfg: Config, series: dict[str, np.ndarray], diag: dict[str, n
     out["separation_start"] = float(sep[0])
     out["separation_end"] = float(sep[-1])
     out["separation_min"] = float(sep.min())
-    # Roche-lobe overflow: the first time a thousandth of a star has crossed to the other
-    over = np.flatnonzero(series["transferred"] > 1e-3 * p.mass)
+    # Roche-lobe overflow: the first time 1 % of the stars' mass has crossed to the other star
+    # (a few particles at the contact point cross long before, by noise)
+    over = np.flatnonzero(series["transferred"] > RL_TRANSFER * 2.0 * p.mass)
     out["t_rl_overflow"] = float(t[over[0]]) if over.size else None
     out["separation_rl_overflow"] = float(sep[over[0]]) if over.size else None
     co = np.flatnonzero(sep < p.coalescence_separation * p.radius)

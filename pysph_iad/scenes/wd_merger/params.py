@@ -12,8 +12,8 @@ from pysph_iad.namelist import param
 
 @dataclass(frozen=True, kw_only=True)
 class WdMergerParams:
-    """Two twin relaxed polytropes on a circular orbit, braked into coalescence (the paper's
-    section 3.3, Figs. 10-14)."""
+    """Two twin relaxed polytropes braked into coalescence (the paper's section 3.3, Figs. 10-14):
+    a circular orbit in rigid rotation, the braking force of eq. 23 for a time P, then free."""
     index: float = param(1.5, doc="Polytropic index n of each star (0 < n < 5).", min=0,
                          min_exclusive=True, max=5, max_exclusive=True)
     mass: float = param(0.6, doc="Mass of each star.", units="Msun", min=0, min_exclusive=True)
