@@ -216,7 +216,7 @@ BAD = [
      "did you mean 'iad0'?"),
     ("bad-ndim", RUN + "&domain ndim = 1 /", "domain", "ndim", "1 is not one of 2, 3"),
     ("unknown-scene", "&run scene = 'sedovv', t_end = 1 /", "run", "scene",
-     "'sedovv' is not one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave'; did you mean 'sedov'?"),
+     "'sedovv' is not one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave', 'wd_merger'; did you mean 'sedov'?"),
     ("missing-scene", "&run t_end = 1 /", "run", "scene",
      "required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave')"),
     ("missing-t_end", "&run scene = 'sedov' /", "run", "t_end", "required key is missing"),
