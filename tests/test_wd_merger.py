@@ -187,3 +187,10 @@ def test_merger_study_quick_writes_series_summary_and_figures(tmp_path) -> None:
     for name in ("merger_fig12.png", "merger_fig14.png", "merger_summary.csv"):
         assert (out / name).stat().st_size > 0
     assert list((out / "pictures" / "std").glob("*_origin.png"))
+
+
+def test_the_star_file_name_takes_the_scheme_and_the_particle_number(tmp_path) -> None:
+    from pysph_iad.scenes.wd_merger import star_file
+    cfg = merger_config(tmp_path / "s_{scheme}_{particles}.hdf5", sph={"scheme": "std"})
+    assert star_file(cfg) == str(tmp_path / f"s_std_{N}.hdf5")
+    assert shipped_namelist("wd_merger.nml").read_text().count("{scheme}_{particles}") == 1

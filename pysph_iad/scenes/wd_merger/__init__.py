@@ -48,17 +48,25 @@ def _creatable(path: Path) -> str:
 STAR_META = (("PolytropeIndex", "index"), ("StarMass_Msun", "mass"), ("StarRadius_cm", "radius"))
 
 
+def star_file(cfg) -> str:
+    """relaxed_star with ``{scheme}`` and ``{particles}`` replaced by the run's &sph scheme
+    and the particles per star ('' stays '')."""
+    p = cfg.scene
+    return p.relaxed_star.replace("{scheme}", cfg.sph.scheme).replace("{particles}", str(p.particles))
+
+
 def relaxed_star_problem(cfg) -> str:
     """Why the file named by relaxed_star cannot be used ('' if it can, or will be built)."""
     p = cfg.scene
-    if not p.relaxed_star:
+    name = star_file(cfg)
+    if not name:
         return ""
-    path = Path(p.relaxed_star)
+    path = Path(name)
     if not path.exists():
         why = _creatable(path)
-        return (f"{p.relaxed_star} does not exist and cannot be built there: {why}") if why else ""
+        return (f"{name} does not exist and cannot be built there: {why}") if why else ""
     if not path.is_file():
-        return f"{p.relaxed_star} is not a file"
+        return f"{name} is not a file"
     import h5py   # (only when a file is named: validation of other namelists stays light)
     try:
         with h5py.File(path, "r") as f:
@@ -69,7 +77,7 @@ def relaxed_star_problem(cfg) -> str:
     for key, want in wants:
         have = attrs.get(key)
         if have is None or abs(float(have) - want) > 1e-9 * abs(want):
-            return (f"{p.relaxed_star} holds a star with {key} = "
+            return (f"{name} holds a star with {key} = "
                     f"{None if have is None else float(have)!r}, not {want!r}: name another "
                     "file (or a new one, which the run then builds)")
     return ""

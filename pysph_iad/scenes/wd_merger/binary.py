@@ -45,7 +45,7 @@ from pysph_iad.io.diagnostics import conserved, read_diagnostics, read_series
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
 from pysph_iad.reference.lane_emden import MSUN_CGS
 from pysph_iad.scenes.base import Picture
-from pysph_iad.scenes.wd_merger import braking_period, keplerian_period
+from pysph_iad.scenes.wd_merger import braking_period, keplerian_period, star_file
 from pysph_iad.state import ParticleState
 
 RELAXED_NAME = "relaxed_star.hdf5"
@@ -71,7 +71,7 @@ def star_config(cfg: Config) -> Config:
 
 def relaxed_path(cfg: Config, outdir: Path | None) -> Path:
     if cfg.scene.relaxed_star:
-        return Path(cfg.scene.relaxed_star)
+        return Path(star_file(cfg))
     return (Path(outdir) if outdir is not None else cfg.output_dir) / RELAXED_NAME
 
 

@@ -37,8 +37,10 @@ class WdMergerParams:
                               "snapshot written by the polytrope scene or by an earlier merger "
                               "run). When the file does not exist it is built and relaxed with "
                               "this run's scheme and gravity and saved there first; empty: "
-                              "built afresh into <output>/relaxed_star.hdf5. Its star must "
-                              "match index, mass, radius and gamma.")
+                              "built afresh into <output>/relaxed_star.hdf5. {scheme} and "
+                              "{particles} in the name become the &sph scheme and the "
+                              "particles per star. Its star must match index, mass, radius "
+                              "and gamma.")
     placement: str = param("random", choices=("random", "stretched"),
                            doc="Placement of a star built here (as &polytrope placement).")
     seed: int = param(1, doc="Seed of a star built here; the second star is the first one "
