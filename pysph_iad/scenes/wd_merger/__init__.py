@@ -94,7 +94,7 @@ class WdMergerScene(ModuleScene):
                        "p_abs", "braking_rate", "braking_torque", "braking_power",
                        "e_tot", "transferred", "unbound", "iad_fallbacks", "few_neighbours")
     metrics = (Metric("separation_rs", "d12/R_s", "{:.3f}", legend="d12/R_s {:.3f}"),
-               Metric("lz_lz0", "Lz/Lz0", "{:.4f}"), Metric("mixing", "mixing", "{:.3f}"))
+               Metric("mixing", "mixing", "{:.3f}"), Metric("rigid_mass", "rigid below (Msun)", "{:.2f}"))
 
     def terms(self, cfg):
         """The braking force of eq. 23 (none with braking_k0 = 0)."""

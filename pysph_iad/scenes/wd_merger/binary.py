@@ -296,12 +296,19 @@ def rigid_mass(profile: dict[str, np.ndarray], tol: float = 0.1) -> float:
 
 
 def measure(cfg: Config, state: ParticleState) -> dict[str, float]:
-    """The state's separation, Lz, mixing number and rigid-rotation extent."""
-    m = monitor(cfg, state)
+    """The state's separation, Lz, mixing number and rigid-rotation extent (of the state
+    alone: Lz/Lz0 needs the run's series, :func:`report`)."""
+    c1, c2 = centres(state)
+    d12 = float(np.linalg.norm(c1 - c2))
+    m = state.mass
+    lz = float(np.sum(m * (state.pos[:, 0] * state.vel[:, 1] - state.pos[:, 1] * state.vel[:, 0])))
+    vcom = (m[:, None] * state.vel).sum(axis=0) / m.sum()
+    dv = state.vel - vcom
+    unbound = 0.5 * np.einsum("ij,ij->i", dv, dv) + state.phi > 0
     prof = omega_profile(cfg, state)
-    out = {"time": float(state.time), "n": state.n, "separation": m["separation"],
-           "separation_rs": m["separation_rs"], "lz": m["lz"], "lz_lz0": m["lz_lz0"],
-           "unbound": m["unbound"], "rigid_mass": rigid_mass(prof)}
+    out = {"time": float(state.time), "n": state.n, "separation": d12,
+           "separation_rs": d12 / cfg.scene.radius, "lz": lz,
+           "unbound": float(m[unbound].sum()) / MSUN_CGS, "rigid_mass": rigid_mass(prof)}
     out.update(mixing(cfg, state))
     return out
 
@@ -361,6 +368,7 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict:
     diag = read_diagnostics(outdir / "diagnostics.csv")
     res = series_summary(cfg, series, diag)
     res.update(measure(cfg, state))
+    res["lz_lz0"] = res["lz"] / float(series["lz"][0])
     prof = omega_profile(cfg, state)
     with (outdir / "merger_omega.csv").open("w") as fh:
         fh.write("m_r_msun,r_cm,omega,omega_kepler\n")
