@@ -396,7 +396,7 @@ def pictures(cfg: Config, state: ParticleState, meta) -> list[Picture]:
     """The orbital-plane density slice (Figs. 10-11) and the star-of-origin map (Fig. 13),
     about the centre of mass."""
     r = float(cfg.scene.radius)
-    width = (cfg.scene.separation + 3.0) * r
+    width = (cfg.scene.separation + 5.0) * r   # the tidal arms reach ~4 R_s
     c = None
     if state.n:
         c = tuple(float(x) for x in (state.mass[:, None] * state.pos).sum(axis=0) / state.mass.sum())
