@@ -218,7 +218,7 @@ BAD = [
     ("unknown-scene", "&run scene = 'sedovv', t_end = 1 /", "run", "scene",
      "'sedovv' is not one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave', 'wd_merger'; did you mean 'sedov'?"),
     ("missing-scene", "&run t_end = 1 /", "run", "scene",
-     "required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave')"),
+     "required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave', 'wd_merger')"),
     ("missing-t_end", "&run scene = 'sedov' /", "run", "t_end", "required key is missing"),
     ("nonexistent-path", "&run scene = 'pathscene', t_end = 1 /\n"
      "&pathscene initial_snapshot = 'no/such/snap.h5' /", "pathscene", "initial_snapshot",
@@ -278,7 +278,7 @@ def test_missing_run_group_reports_both_required_keys() -> None:
     with pytest.raises(ConfigError) as info:
         config_from_text("&sph nb = 50 /", "x.nml")
     assert str(info.value).splitlines() == [
-        "x.nml: &run scene: required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave')",
+        "x.nml: &run scene: required key is missing (one of 'pathscene', 'polytrope', 'sedov', 'thermal_wave', 'wd_merger')",
         "x.nml: &run t_end: required key is missing"]
 
 
@@ -339,7 +339,8 @@ def test_config_module_does_not_import_scene_setups() -> None:
                       "pysph_iad.scenes.base", "pysph_iad.scenes.sedov",
                       "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
                       "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",
-                      "pysph_iad.scenes.polytrope.params"}
+                      "pysph_iad.scenes.polytrope.params", "pysph_iad.scenes.wd_merger",
+                      "pysph_iad.scenes.wd_merger.params"}
 
 
 def _imports(path: Path) -> set[str]:
