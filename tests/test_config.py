@@ -18,6 +18,11 @@ from pysph_iad.scenes import (register_scene_params, registered_scenes, scene_pa
                               scene_registry, unregister_scene_params)
 from pysph_iad.scenes.sedov.params import SedovParams
 
+#: the built-in scenes (registered on import), and the names a bad &run scene is told of (with
+#: this module's own test scene)
+_BUILTIN = tuple(sorted(registered_scenes()))
+_ONE_OF = ", ".join(repr(n) for n in sorted({*_BUILTIN, "pathscene"}))
+
 
 @dataclass(frozen=True, kw_only=True)
 class PathSceneParams:
@@ -216,9 +221,9 @@ BAD = [
      "did you mean 'iad0'?"),
     ("bad-ndim", RUN + "&domain ndim = 1 /", "domain", "ndim", "1 is not one of 2, 3"),
     ("unknown-scene", "&run scene = 'sedovv', t_end = 1 /", "run", "scene",
-     "'sedovv' is not one of 'kelvin_helmholtz', 'noh', 'pathscene', 'polytrope', 'rayleigh_taylor', 'sedov', 'snr', 'thermal_wave'; did you mean 'sedov'?"),
+     f"'sedovv' is not one of {_ONE_OF}; did you mean 'sedov'?"),
     ("missing-scene", "&run t_end = 1 /", "run", "scene",
-     "required key is missing (one of 'kelvin_helmholtz', 'noh', 'pathscene', 'polytrope', 'rayleigh_taylor', 'sedov', 'snr', 'thermal_wave')"),
+     f"required key is missing (one of {_ONE_OF})"),
     ("missing-t_end", "&run scene = 'sedov' /", "run", "t_end", "required key is missing"),
     ("nonexistent-path", "&run scene = 'pathscene', t_end = 1 /\n"
      "&pathscene initial_snapshot = 'no/such/snap.h5' /", "pathscene", "initial_snapshot",
@@ -278,8 +283,7 @@ def test_missing_run_group_reports_both_required_keys() -> None:
     with pytest.raises(ConfigError) as info:
         config_from_text("&sph nb = 50 /", "x.nml")
     assert str(info.value).splitlines() == [
-        "x.nml: &run scene: required key is missing (one of 'kelvin_helmholtz', 'noh', 'pathscene', "
-        "'polytrope', 'rayleigh_taylor', 'sedov', 'snr', 'thermal_wave')",
+        f"x.nml: &run scene: required key is missing (one of {_ONE_OF})",
         "x.nml: &run t_end: required key is missing"]
 
 
@@ -340,11 +344,8 @@ def test_config_module_does_not_import_scene_setups() -> None:
                       "pysph_iad.scenes.base", "pysph_iad.scenes.sedov",
                       "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
                       "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",
-                      "pysph_iad.scenes.polytrope.params", "pysph_iad.scenes.noh",
-                      "pysph_iad.scenes.noh.params", "pysph_iad.scenes.kelvin_helmholtz",
-                      "pysph_iad.scenes.kelvin_helmholtz.params", "pysph_iad.scenes.rayleigh_taylor",
-                      "pysph_iad.scenes.rayleigh_taylor.params", "pysph_iad.scenes.snr",
-                      "pysph_iad.scenes.snr.params"}
+                      "pysph_iad.scenes.polytrope.params",
+                      *(f"pysph_iad.scenes.{name}{sub}" for name in _BUILTIN for sub in ("", ".params"))}
 
 
 def _imports(path: Path) -> set[str]:

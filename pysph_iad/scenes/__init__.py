@@ -14,3 +14,4 @@ from pysph_iad.scenes.base import (ExactSolution, Metric, Scene, find_scene, get
 from pysph_iad.scenes import polytrope, sedov, thermal_wave  # noqa: E402,F401
 from pysph_iad.scenes import snr  # noqa: E402,F401
 from pysph_iad.scenes import kelvin_helmholtz, noh, rayleigh_taylor  # noqa: E402,F401
+from pysph_iad.scenes import wd_merger  # noqa: E402,F401

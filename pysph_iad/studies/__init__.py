@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                   "[--quick] [--schemes S ...] [--ejecta N] [--reuse] --output DIR"),
     "instability-study": ("pysph_iad.studies.instability",
                           "[--quick] [--reuse] [--scenes noh kelvin_helmholtz rayleigh_taylor] --output DIR"),
+    "merger-study": ("pysph_iad.studies.merger",
+                     "[--quick] [--schemes iad0 std hybrid_gv] [--particles N] [--t-end T] [--reuse] --output DIR"),
 }
 
 
