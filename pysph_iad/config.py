@@ -207,6 +207,12 @@ class TimestepConfig:
                             "pairs of max(c_a, c_b) - beta min(v_ab . r_ab / r_ab, 0) (Monaghan "
                             "1997, as Phantom); 'particle', the former dt = C h / (c + 1.2 "
                             "(alpha c + beta mu_max)) (Monaghan 1992).")
+    energy_error_max: float = param(0.05, min=0,
+        doc="Stability guard: a step after which the energy budget no longer closes, abs(E - E0 "
+        "- W) / (E_kin + E_int + abs(E_pot))_0 > energy_error_max (E0 at the run's start, W the "
+        "external terms' work), is refused and the run stops as unstable (a time step too long "
+        "for the flow), the state before it written as snapshot_last_good (0: no check). The "
+        "shipped scenes stay below 2e-3.")
 
 
 @dataclass(frozen=True, kw_only=True)

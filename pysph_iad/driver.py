@@ -13,12 +13,13 @@ from pysph_iad.config import Config
 from pysph_iad.edges import check_memory, check_output_dir, remove_stale_temporaries
 from pysph_iad.loader import config_to_namelist_text
 from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
-from pysph_iad.errors import PysphError, RuntimeFailure
+from pysph_iad.errors import PysphError, RuntimeFailure, UnstableRun
 from pysph_iad import blocksteps
 from pysph_iad.blocksteps import Block, block_substep, start_block, synchronised
 from pysph_iad.integrator import kdk_step, unphysical
 from pysph_iad.io.snapshot import read_snapshot, snapshot_name, write_snapshot
 from pysph_iad.scenes.base import Scene, get_scene
+from pysph_iad.stability import EnergyGuard
 from pysph_iad.state import ParticleState
 from pysph_iad.step import Step, set_threads
 
@@ -90,6 +91,7 @@ class Run:
         self.block: Block | None = None      # block steps: the current block (None: synchronised)
         self.updates = 0
         self.t_eval = self.t_book = 0.0     # block steps: evaluation and bookkeeping seconds
+        self.guard: EnergyGuard | None = None  # the energy budget check (set when the run starts)
 
     def log(self, msg: str) -> None:
         if not self.quiet:
@@ -102,6 +104,7 @@ class Run:
                        namelist_text=self.namelist_text,
                        meta={"SnapshotIndex": index, "Scheme": self.cfg.sph.scheme, "Scene": self.cfg.run.scene,
                              "DtCriterion": self.criterion,
+                             **(self.guard.meta() if self.guard is not None else {}),
                              **(self.block.meta() if self.individual and self.block is not None else {})})
         self.snapshots.append(Path(path))
         if name is None:
@@ -158,6 +161,9 @@ class Run:
                                  "(need 2h < L/2): use more particles or fewer neighbours")
         if self.fallback_note:
             self.log(self.fallback_note)
+        self.guard = EnergyGuard.start(cfg.timestep.energy_error_max, state,
+                                       self.step.energy_rate(state),
+                                       meta.meta if restart is not None else None)
         t_wall0 = time.perf_counter()
         if not state.forces_valid:
             report = self.step.compute(state)
@@ -202,6 +208,9 @@ class Run:
             bad = unphysical(new)
             if bad:
                 self.fail(state, snap_index, bad)
+            unstable = self.guard.check(new, self.step.energy_rate(new), dt)
+            if unstable:
+                self.fail(state, snap_index, unstable, UnstableRun)
             new.dt = report.dt
             state = new
             steps += 1
@@ -267,6 +276,11 @@ class Run:
         if bad:
             block.tick = tick
             self.fail(state, snap_index, bad)
+        with synchronised(new, block) as now:
+            unstable = self.guard.check(now, self.step.energy_rate(now), dt)
+        if unstable:
+            block.tick = tick
+            self.fail(state, snap_index, unstable, UnstableRun)
         dt_min = float(np.min(new.dt_limit[new.active != 0])) if nact else dt
         if not (dt_min >= cfg.run.dt_floor):
             block.tick = tick
@@ -296,12 +310,13 @@ class Run:
                      f"nb {report.nneigh_mean:.1f}  IAD fall-backs {report.n_fallback}")
         return state, steps, snap_index, k_snap, next_snap
 
-    def fail(self, state: ParticleState, index: int, why: str) -> None:
+    def fail(self, state: ParticleState, index: int, why: str,
+             kind: type[RuntimeFailure] = RuntimeFailure) -> None:
         path = self.outdir / f"{self.cfg.output.prefix}_last_good.hdf5"
         # SnapshotIndex is that of the newest regular snapshot, so that a restart from this
         # file carries on the numbering without a gap
         self.write(state, max(index - 1, 0), path)
-        raise RuntimeFailure(f"run stopped: step {state.step + 1} (from t = {state.time:.6g}) failed: "
+        raise kind(f"run stopped: step {state.step + 1} (from t = {state.time:.6g}) failed: "
                              f"{why}. The last good state (step {state.step}) is in {path}; "
                              f"to go on from it once the cause is fixed, run with --restart {path}")
 

@@ -27,3 +27,8 @@ class SnapshotError(PysphError):
 
 class RuntimeFailure(PysphError):
     """The run reached a state it must not continue from (NaN, negative density, dt collapse)."""
+
+
+class UnstableRun(RuntimeFailure):
+    """The integration went unstable (the energy budget no longer closes: a time step too long
+    for the flow); the run stops before writing the state that shows it."""

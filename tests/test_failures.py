@@ -11,7 +11,7 @@ import pytest
 
 import pysph_iad.driver as driver
 from pysph_iad.loader import config_from_text
-from pysph_iad.errors import RuntimeFailure
+from pysph_iad.errors import RuntimeFailure, UnstableRun
 from pysph_iad.eos import EquationOfState
 from pysph_iad.step import Step
 from pysph_iad.integrator import kdk_step
@@ -193,3 +193,78 @@ def test_restart_from_last_good_continues_the_numbering(tmp_path, monkeypatch) -
     idx = [int(n[9:13]) for n in after]
     assert idx == list(range(len(idx))), after
     assert len(after) == len(before) + 2
+
+
+# --- the energy guard (&timestep energy_error_max): a step too long for the flow -----------------
+
+def courant_of(monkeypatch, courant: float) -> None:
+    """The hydro term's Courant factor set to ``courant`` (the namelist allows at most 1); the
+    force and energy criteria as configured."""
+    real = Step.from_config.__func__
+
+    def make(cls, cfg):
+        s = real(cls, cfg)
+        s.term("hydro").courant = courant
+        return s
+
+    monkeypatch.setattr(Step, "from_config", classmethod(make))
+
+
+def energy_errors(out: Path) -> np.ndarray:
+    """|E - E0| / E0 of every diagnostics row (Sedov: no external work, E_pot = 0)."""
+    with (out / "diagnostics.csv").open(newline="") as fh:
+        e = np.array([float(r["e_tot"]) for r in csv.DictReader(fh)])
+    return np.abs(e - e[0]) / abs(e[0])
+
+
+def guarded(bound: float, dt_snap: float = 0.1):
+    return config_from_text(NML.format(run="", dt_snap=repr(dt_snap)),
+                            overrides={"timestep": {"energy_error_max": bound}})
+
+
+def test_courant_three_without_the_guard_is_garbage_with_every_field_finite(tmp_path, monkeypatch) -> None:
+    """What the guard is for: at courant = 3 the small Sedov gains half its energy (the force
+    criterion, not the Courant one, then sets most steps) while every field stays finite and
+    u > 0, so the NaN / u < 0 checks never fire (measured: 9% at step 6, 54% at t = 0.1)."""
+    courant_of(monkeypatch, 3.0)
+    out = tmp_path / "out"
+    res = driver.run(guarded(0.0), output_dir=out, quiet=True)
+    assert res.state.time == pytest.approx(0.1)
+    assert energy_errors(out)[-1] > 0.3
+    assert_healthy(res.snapshots[-1])
+
+
+def test_courant_three_is_stopped_as_unstable(tmp_path, monkeypatch, capsys) -> None:
+    courant_of(monkeypatch, 3.0)
+    out = tmp_path / "out"
+    with pytest.raises(UnstableRun) as exc:
+        driver.run(guarded(0.05), output_dir=out, quiet=True)
+    state = assert_stopped_cleanly(exc, out, "unstable", "energy_error_max = 0.05", "courant")
+    err = energy_errors(out)
+    # the last good state is within the bound, and early: long before t_end, a few steps in
+    assert err[-1] <= 0.05 and state.time < 0.05 and 2 <= state.step <= 10
+    refused = float(str(exc.value).split("reached ")[1].split()[0])
+    assert refused > 0.05
+    # the command line says it in one line
+    assert driver.main_run(guarded(0.05), output_dir=tmp_path / "out2", quiet=True) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pysph_iad: error: run stopped"), lines
+    assert "unstable" in lines[0]
+
+
+def test_normal_courant_is_not_stopped_and_a_restart_keeps_the_reference(tmp_path) -> None:
+    """The same scene at the configured courant runs to t_end within 2e-3 of its energy (the
+    default bound 0.05 is far off); a restart takes the guard's reference energy from the
+    snapshot (the run's start), not from the restart state."""
+    cfg = config(dt_snap=0.05)
+    assert cfg.timestep.energy_error_max == 0.05
+    out = tmp_path / "out"
+    res = driver.run(cfg, output_dir=out, quiet=True)
+    assert res.state.time == pytest.approx(0.1)
+    assert 0 < energy_errors(out).max() < 2e-3
+    ref = read_snapshot(out / "snapshot_0000.hdf5")[1].meta["EnergyReference"]
+    assert read_snapshot(out / "snapshot_0002.hdf5")[1].meta["EnergyReference"] == ref
+    res = driver.run(cfg, output_dir=tmp_path / "re", restart=out / "snapshot_0001.hdf5",
+                     quiet=True, max_steps=1)
+    assert read_snapshot(res.snapshots[-1])[1].meta["EnergyReference"] == ref
+    assert res.snapshots[-1].name == "snapshot_0002.hdf5"
