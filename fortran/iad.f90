@@ -7,6 +7,9 @@
 ! falls below cond_min, or it is not positive definite, the particle falls back to the
 ! vector form c_ij = delta_ij / tau^a and is flagged; so does a particle of a tiny group,
 ! with fewer than min_neigh particles (itself and its exact symmetric list) to sum tau over.
+! cond_min < 0 is the test-only unguarded inversion (never set by a namelist: &sph iad_cond_min
+! is > 0): every tau is inverted as it is, singular or not, so a test can show what the guard
+! prevents (Inf/NaN coefficients for a particle alone or on a plane).
 ! Schemes: 1 std (c unused), 2 iad0 (tensor), 3 iad0_vector, 4 hybrid (eq. 18:
 ! beta = tr(tau)/tr(tau^a); where beta < beta0 the vector form is used).
 ! c is stored symmetric as (xx, yy, zz, xy, xz, yz). With filter_lists /= 0 the pass also
@@ -138,7 +141,7 @@ contains
         if (scheme == SCHEME_HYBRID) use_vector = (t(1) + t(2) + t(3))/(ndim*tau_an) < beta0
         if (.not. use_vector) then
           call sym_eigen_extremes(ndim, t/tau_an, lmin, lmax)
-          if (.not. (lmin > 0.0_dp .and. lmin >= cond_min*lmax)) then
+          if (cond_min >= 0.0_dp .and. .not. (lmin > 0.0_dp .and. lmin >= cond_min*lmax)) then
             ! also catches NaN: singular or nearly so -> recover with the vector form
             use_vector = .true.
             fallback(a) = 1

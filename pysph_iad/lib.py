@@ -183,6 +183,8 @@ class Particles:
     * ``nb``, ``kernel``, ``index``, ``h_tol``, ``ntab``, ``nb_floor``: as the namelist's
       &sph group (``nb_floor=None``: the namelist's default, 0: no count floor);
       ``iad_cond_min``, ``beta0``: the IAD fall-back threshold and the hybrid's beta0.
+    * ``iad_guard`` (test-only): False inverts every IAD tensor as it is, with no fall-back
+      (a particle alone or on a plane then gets Inf/NaN coefficients: what the guard prevents).
 
     Attributes in the caller's order: :attr:`h`, :attr:`rho`, :attr:`omega` (N,);
     :attr:`order` maps the internal (tree) order to the caller's: internal particle i is
@@ -199,7 +201,7 @@ class Particles:
     def __init__(self, pos: Any, mass: Any = None, h: Any = None, rho: Any = None, *,
                  box: Any = None, nb: float = 100.0, kernel: str = "sinc", index: float = 5.0,
                  h_tol: float = 1e-5, ntab: int = 20000, iad_cond_min: float = 1e-3,
-                 beta0: float = 0.9, nb_floor: float | None = None) -> None:
+                 beta0: float = 0.9, nb_floor: float | None = None, iad_guard: bool = True) -> None:
         pos3, ndim = _positions(pos)
         n = pos3.shape[0]
         m = np.ones(n) if mass is None else _per_particle("mass", mass, n, scalar=True)
@@ -224,6 +226,7 @@ class Particles:
                           h_tol, EquationOfState("ideal", 5.0 / 3.0), [], h_max=sph.h_max,
                           omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh,
                           nb_floor=sph.nb_floor if nb_floor is None else float(nb_floor))
+        self._step.iad_guard = bool(iad_guard)
         zeros3 = np.zeros((n, 3))
         state = ParticleState(pos=self.domain.wrap(pos3), vel=zeros3, mass=m, u=np.zeros(n),
                               h=hh if hh is not None else self._h_guess(pos3, m),

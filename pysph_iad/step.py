@@ -178,6 +178,10 @@ class Step:
         self.dt_part = np.zeros(0)
         self._kept: _KeptGeometry | None = None
         self.eos_clamps: dict[str, int] = {}
+        #: test-only (no namelist key): False inverts every IAD tensor as it is, with no
+        #: conditioning or neighbour-count fall-back, to show what the guard prevents
+        #: (tests/test_iad_singular.py: NaN/Inf for a particle alone or on a plane)
+        self.iad_guard = True
         #: the particles of this evaluation (1-based int32), None for all: block time steps
         #: (``partial`` evaluations) update only the active ones
         self.act: np.ndarray | None = None
@@ -251,7 +255,8 @@ class Step:
         return int(_core.iad_coefficients(
             d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
             d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
-            self.gradient.beta0, self.gradient.iad_cond_min, self.iad_min_neigh, int(filter_lists),
+            self.gradient.beta0, self.gradient.iad_cond_min if self.iad_guard else -1.0,
+            self.iad_min_neigh if self.iad_guard else 0, int(filter_lists),
             self.cij, state.iad_fallback, act))
 
     def _geometry(self, state: ParticleState, t: dict[str, float], sorted_: bool = False) -> bool:
