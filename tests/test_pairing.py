@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pysph_iad import pairing as P
+from helpers import omp_threads
 
 
 @pytest.mark.parametrize("kernel, r0", [("m4", 2 / 3), ("sinc3", 0.661), ("sinc5", 0.504)])
@@ -45,3 +46,36 @@ def test_iad0_gradient_peaks_higher_and_nearer_the_origin(kernel, ratio) -> None
     iad_p = P.gradient_profile(kernel, 50, "iad0", 0.3)
     assert std_p.g_peak == pytest.approx(std.g_peak, rel=0.02)
     assert iad_p.g_peak > std_p.g_peak
+
+
+# --- the dynamic measure: a uniform periodic 2D box at high neighbour number -------------------
+# nb = 120 in 2D is h = 3.1 spacings, the 3D equivalent of nb ~ 390 (h/spacing alike). The
+# square lattice jittered by up to 0.25 (0.1) spacing, at rest with uniform u, is evolved to
+# t_end; pairing shows as particles whose nearest neighbour is closer than half the mean
+# spacing (none at t = 0: the jitter keeps every pair >= 0.5 spacing apart).
+
+def test_m4_pairs_at_high_neighbour_number_and_sinc5_does_not() -> None:
+    """Measured (16^2, jitter 0.25, t = 8, ~30 sound crossings of 2h): M4 under std has 26%
+    of its particles paired (the smallest separation 0.17 spacing, from 0.54), sinc n = 5
+    none (its smallest separation grows to 0.58), as the literature says of the cubic spline
+    at high neighbour number (Price 2012, Dehnen & Aly 2012) and the paper of sinc n = 5."""
+    with omp_threads(1):       # 256 particles: a second thread only waits (the result is the same)
+        m4 = P.box_run("m4", "std", 120.0, nside=16, t_end=8.0, jitter=0.25)
+        s5 = P.box_run("sinc5", "std", 120.0, nside=16, t_end=8.0, jitter=0.25)
+    assert m4.fraction[0] == 0.0 and s5.fraction[0] == 0.0
+    assert m4.fraction[-1] > 0.1 and min(m4.dmin) < 0.3
+    assert s5.fraction[-1] == 0.0 and min(s5.dmin) >= s5.dmin[0]
+
+
+@pytest.mark.validation
+def test_pairing_table_32() -> None:
+    """The table of scripts/pairing.py box at 32^2, jitter 0.1, t = 6 (~47 sound crossings
+    of 2h), nb = 120 (measured: M4 0.189 std, 0.051 iad0; sinc 3 0.797, 0.609; sinc 5 0, 0):
+    M4 and sinc 3 pair under both schemes, sinc 5 not at all; M4 pairs less under IAD0 (as at
+    16^2: 0.141 against 0.258). Not asserted: sinc 3's order of the schemes, which flips at
+    16^2 (0.531 iad0 against 0.434 std)."""
+    frac = {(k, s): P.box_run(k, s, 120.0, nside=32, t_end=6.0).fraction[-1]
+            for k in ("m4", "sinc3", "sinc5") for s in ("std", "iad0")}
+    assert frac[("sinc5", "std")] == 0.0 and frac[("sinc5", "iad0")] == 0.0
+    assert min(frac[("m4", "std")], frac[("sinc3", "std")], frac[("sinc3", "iad0")]) > 0.1
+    assert 0 < frac[("m4", "iad0")] < frac[("m4", "std")]
