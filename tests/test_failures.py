@@ -268,3 +268,16 @@ def test_normal_courant_is_not_stopped_and_a_restart_keeps_the_reference(tmp_pat
                      quiet=True, max_steps=1)
     assert read_snapshot(res.snapshots[-1])[1].meta["EnergyReference"] == ref
     assert res.snapshots[-1].name == "snapshot_0002.hdf5"
+
+
+def test_command_line_names_the_bound_in_one_line(tmp_path, capsys) -> None:
+    """Through `python -m pysph_iad NAMELIST`: a bound below the scheme's own error (1e-6; the
+    12^3 blast's first step errs by ~4e-4) stops the run at its first step, in one line."""
+    from pysph_iad.__main__ import main
+    nml = tmp_path / "tight.nml"
+    nml.write_text(NML.format(run="", dt_snap="0.1").replace("&sph", "&timestep energy_error_max=1e-6 /\n&sph"))
+    assert main([str(nml), "--output", str(tmp_path / "out"), "--quiet"]) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "energy_error_max = 1e-06" in lines[0] and "step 1 " in lines[0], lines
+    state, _ = assert_healthy(tmp_path / "out" / "snapshot_last_good.hdf5")
+    assert state.step == 0
