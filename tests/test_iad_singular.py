@@ -102,3 +102,30 @@ def test_what_the_fall_back_costs_on_a_linear_field(halo) -> None:
     assert np.median(inplane_std[inner]) < np.median(inplane[inner])  # std does better there
     assert inplane[sheet].max() > 0.3                                # the sheet's edge
     assert np.array_equal(g[kind == 2], np.zeros((1, 3)))
+
+
+def test_the_step_carries_on_guarded_and_stops_unguarded() -> None:
+    """The same set (scaled into the open unit box, h solved by the step) through the solver's
+    own evaluation: guarded, every acceleration is finite and the sheet is counted in the
+    report's fall-backs; unguarded, the step raises on the non-finite accelerations (the
+    driver's stop, with the last good snapshot) instead of carrying NaN on."""
+    from helpers import solver
+    from pysph_iad.errors import RuntimeFailure
+    from pysph_iad.state import ParticleState
+
+    pos, kind, h, _ = halo_set()
+    n = len(pos)
+
+    def state():
+        return ParticleState(pos=pos / 150.0, vel=np.zeros((n, 3)), mass=np.full(n, 1.0 / n),
+                             u=np.ones(n), h=h / 150.0, ids=np.arange(n))
+
+    step = solver(3, "iad0", periodic=False, nb=50.0)
+    s = state()
+    rep = step.compute(s)
+    assert np.isfinite(s.acc).all() and np.isfinite(s.dudt).all()
+    assert rep.n_fallback >= np.count_nonzero(kind == 1)
+    assert np.all(s.iad_fallback[np.isin(s.ids, np.flatnonzero(kind == 1))] == 1)
+    step.iad_guard = False
+    with pytest.raises(RuntimeFailure, match="non-finite acceleration"):
+        step.compute(state())
