@@ -236,6 +236,23 @@ def table(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def markdown(results: list[dict[str, Any]]) -> str:
+    """The table as markdown (for the README), the paper's figures beside ours."""
+    out = ["| N | threads | theta | t_tot std | t_mom std | t_tot iad0 | t_cal iad0 | t_mom iad0 | "
+           "eq. 27 | paper | whole step | nd / grav / eos (iad0) | load |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(results, key=lambda r: (r["theta"] != 0.6, r["threads"], r["n"])):
+        s, i = r["std"], r["iad0"]
+        eq27, whole = overheads(r)
+        p = PAPER.get((r["n"], r["threads"], r["theta"]))
+        out.append(f"| {r['n']:,} | {r['threads']} | {r['theta']} | {s['tot']:.3f} | {s['phases']['mom']:.3f} | "
+                   f"{i['tot']:.3f} | {i['phases']['cal']:.3f} | {i['phases']['mom']:.3f} | "
+                   f"{100 * eq27:.1f}% | {f'{p[5]:.1f}%' if p else ''} | {100 * whole:.1f}% | "
+                   f"{i['phases']['nd']:.3f} / {i['phases']['grav']:.3f} / {i['phases']['eos']:.4f} | "
+                   f"{r.get('load', float('nan')):.0f} |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--child", help=argparse.SUPPRESS)
@@ -252,13 +269,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="2e4 and 5e4, 1 thread, theta 0.6, 2 steps")
     ap.add_argument("--json", type=Path, default=HERE / "results" / "iad_overhead.json")
     ap.add_argument("--table-only", action="store_true", help="print the table of --json and stop")
+    ap.add_argument("--markdown", action="store_true", help="with --table-only: as markdown too")
     a = ap.parse_args(argv)
     if a.child:
         n, threads, theta, steps, clock = json.loads(a.child)
         print(json.dumps(child(int(n), int(threads), float(theta), int(steps), clock)))
         return 0
     if a.table_only:
-        print(table(json.loads(a.json.read_text())["results"]))
+        results = [r for path in str(a.json).split(",") for r in json.loads(Path(path).read_text())["results"]]
+        print(table(results))
+        if a.markdown:
+            print()
+            print(markdown(results))
         return 0
     sizes = [int(float(s)) for s in a.sizes.split(",") if s]
     threads = [int(t) for t in a.threads.split(",") if t]
