@@ -49,7 +49,7 @@ def test_iad0_gradient_peaks_higher_and_nearer_the_origin(kernel, ratio) -> None
 
 
 # --- the dynamic measure: a uniform periodic 2D box at high neighbour number -------------------
-# nb = 120 in 2D is h = 3.1 spacings, the 3D equivalent of nb ~ 390 (h/spacing alike). The
+# nb = 120 in 2D is h = 3.1 spacings (the same h/spacing in 3D is nb ~ 990). The
 # square lattice jittered by up to 0.25 (0.1) spacing, at rest with uniform u, is evolved to
 # t_end; pairing shows as particles whose nearest neighbour is closer than half the mean
 # spacing (none at t = 0: the jitter keeps every pair >= 0.5 spacing apart).
