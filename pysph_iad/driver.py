@@ -161,9 +161,12 @@ class Run:
                                  "(need 2h < L/2): use more particles or fewer neighbours")
         if self.fallback_note:
             self.log(self.fallback_note)
-        self.guard = EnergyGuard.start(cfg.timestep.energy_error_max, state,
-                                       self.step.energy_rate(state),
-                                       meta.meta if restart is not None else None)
+        self.guard = None
+
+        def start_guard() -> EnergyGuard:
+            # after the evaluation that gives phi (a set-up that did not evaluate has none)
+            return EnergyGuard.start(cfg.timestep.energy_error_max, state, self.step.energy_rate(state),
+                                     meta.meta if restart is not None else None)
         t_wall0 = time.perf_counter()
         if not state.forces_valid:
             report = self.step.compute(state)
@@ -171,10 +174,13 @@ class Run:
                 blocksteps.initialise(state, self.step)
             state.dt = report.dt
             self.criterion = report.dt_criterion
+            self.guard = start_guard()
             diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0, _bounds(report))
             monitor.append(state)
             self.write(state, snap_index)
             snap_index += 1
+        if self.guard is None:
+            self.guard = start_guard()
         dt_snap = cfg.dt_snap
         t_end = cfg.run.t_end
         limit = max_steps if max_steps is not None else (cfg.run.max_steps or None)

@@ -281,3 +281,23 @@ def test_command_line_names_the_bound_in_one_line(tmp_path, capsys) -> None:
     assert len(lines) == 1 and "energy_error_max = 1e-06" in lines[0] and "step 1 " in lines[0], lines
     state, _ = assert_healthy(tmp_path / "out" / "snapshot_last_good.hdf5")
     assert state.step == 0
+
+
+def test_guard_takes_its_reference_after_the_first_evaluation(tmp_path) -> None:
+    """A self-gravitating set-up that has not been evaluated (no relaxation: phi = 0 until the
+    first force evaluation) must not be judged against E0 without E_pot: the guard starts
+    from the evaluated state (scripts/compare_builds.py's shrunk polytrope, which the guard
+    once stopped at step 1 with a spurious error of 1.99)."""
+    import re
+    from pysph_iad.io.diagnostics import read_diagnostics
+    text = (Path(__file__).resolve().parents[1] / "inputs" / "polytrope_n1.5.nml").read_text()
+    text = re.sub(r"(?m)^(\s*particles\s*=\s*)\S+", r"\g<1>400", text)
+    text = re.sub(r"(?m)^(\s*relax\s*=\s*)\S+", r"\g<1>'none'", text)
+    text = text.replace("&output", "&output\n  plots = .false.")
+    out = tmp_path / "out"
+    res = driver.run(config_from_text(text), output_dir=out, quiet=True, max_steps=3)
+    assert res.steps == 3
+    d = read_diagnostics(out / "diagnostics.csv")
+    assert d["e_pot"][0] < 0
+    ref = read_snapshot(res.snapshots[-1])[1].meta["EnergyReference"]
+    assert ref == pytest.approx(d["e_tot"][0], rel=1e-12)
