@@ -13,12 +13,13 @@ from pysph_iad.config import Config
 from pysph_iad.edges import check_memory, check_output_dir, remove_stale_temporaries
 from pysph_iad.loader import config_to_namelist_text
 from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
-from pysph_iad.errors import PysphError, RuntimeFailure
+from pysph_iad.errors import PysphError, RuntimeFailure, UnstableRun
 from pysph_iad import blocksteps
 from pysph_iad.blocksteps import Block, block_substep, start_block, synchronised
 from pysph_iad.integrator import kdk_step, unphysical
 from pysph_iad.io.snapshot import read_snapshot, snapshot_name, write_snapshot
 from pysph_iad.scenes.base import Scene, get_scene
+from pysph_iad.stability import EnergyGuard
 from pysph_iad.state import ParticleState
 from pysph_iad.step import Step, set_threads
 
@@ -97,10 +98,15 @@ class Run:
         self.block: Block | None = None      # block steps: the current block (None: synchronised)
         self.updates = 0
         self.t_eval = self.t_book = 0.0     # block steps: evaluation and bookkeeping seconds
-        #: the work the external terms (Step.energy_rate: the braking force) did on the gas
-        #: since the start, by the trapezoid rule over each step; in diagnostics' e_work and
-        #: in every snapshot (a restart carries it on)
-        self.work = 0.0
+        self.guard: EnergyGuard | None = None  # the energy budget check (set when the run starts)
+
+    @property
+    def work(self) -> float:
+        """The work the external terms (Step.energy_rate: the braking force, an external
+        field) did on the gas since the start, by the trapezoid rule over each step: the
+        energy guard's integral (in diagnostics' e_work and, as ExternalWork, in every
+        snapshot, so that a restart carries it on)."""
+        return self.guard.work if self.guard is not None else 0.0
 
     def log(self, msg: str) -> None:
         if not self.quiet:
@@ -112,7 +118,8 @@ class Run:
         write_snapshot(path, state, ndim=d.ndim, box_lo=d.box_lo, box_hi=d.box_hi, periodic=d.periodic,
                        namelist_text=self.namelist_text,
                        meta={"SnapshotIndex": index, "Scheme": self.cfg.sph.scheme, "Scene": self.cfg.run.scene,
-                             "DtCriterion": self.criterion, "ExternalWork": float(self.work),
+                             "DtCriterion": self.criterion,
+                             **(self.guard.meta() if self.guard is not None else {}),
                              **(self.block.meta() if self.individual and self.block is not None else {})})
         self.snapshots.append(Path(path))
         if name is None:
@@ -141,7 +148,6 @@ class Run:
         if restart is not None:
             snap_index = int(meta.meta.get("SnapshotIndex", 0)) + 1
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
-            self.work = float(meta.meta.get("ExternalWork", 0.0))
             if self.individual:
                 state.ensure_fields(blocksteps.BLOCK_FIELDS)
                 self.block = Block.from_meta(meta.meta)
@@ -170,6 +176,12 @@ class Run:
                                  "(need 2h < L/2): use more particles or fewer neighbours")
         if self.fallback_note:
             self.log(self.fallback_note)
+        self.guard = None
+
+        def start_guard() -> EnergyGuard:
+            # after the evaluation that gives phi (a set-up that did not evaluate has none)
+            return EnergyGuard.start(cfg.timestep.energy_error_max, state, self.step.energy_rate(state),
+                                     meta.meta if restart is not None else None)
         t_wall0 = time.perf_counter()
         if not state.forces_valid:
             report = self.step.compute(state)
@@ -177,11 +189,14 @@ class Run:
                 blocksteps.initialise(state, self.step)
             state.dt = report.dt
             self.criterion = report.dt_criterion
+            self.guard = start_guard()
             diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0, _bounds(report),
                         self.work)
             monitor.append(state)
             self.write(state, snap_index)
             snap_index += 1
+        if self.guard is None:
+            self.guard = start_guard()
         dt_snap = cfg.dt_snap
         t_end = cfg.run.t_end
         limit = max_steps if max_steps is not None else (cfg.run.max_steps or None)
@@ -208,7 +223,6 @@ class Run:
                 dt, why = next_snap - state.time, "output"
             if t_end - state.time < dt:
                 dt, why = t_end - state.time, "t_end"
-            power0 = self.step.energy_rate(state)
             try:
                 new, report = kdk_step(state, self.step, dt)
             except RuntimeFailure as exc:
@@ -216,8 +230,10 @@ class Run:
             bad = unphysical(new)
             if bad:
                 self.fail(state, snap_index, bad)
+            unstable = self.guard.check(new, self.step.energy_rate(new), dt)
+            if unstable:
+                self.fail(state, snap_index, unstable, UnstableRun)
             new.dt = report.dt
-            self.work += 0.5 * dt * (power0 + self.step.energy_rate(new))
             state = new
             steps += 1
             self.updates += state.n
@@ -282,6 +298,11 @@ class Run:
         if bad:
             block.tick = tick
             self.fail(state, snap_index, bad)
+        with synchronised(new, block) as now:
+            unstable = self.guard.check(now, self.step.energy_rate(now), dt)
+        if unstable:
+            block.tick = tick
+            self.fail(state, snap_index, unstable, UnstableRun)
         dt_min = float(np.min(new.dt_limit[new.active != 0])) if nact else dt
         if not (dt_min >= cfg.run.dt_floor):
             block.tick = tick
@@ -296,7 +317,7 @@ class Run:
         self.updates += nact
         wall = time.perf_counter() - t_wall0
         with synchronised(state, block) as now:
-            diag.append(now, dt, f"block:{nact}", report.n_fallback, wall, _bounds(report))
+            diag.append(now, dt, f"block:{nact}", report.n_fallback, wall, _bounds(report), self.work)
         monitor.append(state)
         if block.done and (state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12)):
             self.write(state, snap_index)
@@ -311,12 +332,13 @@ class Run:
                      f"nb {report.nneigh_mean:.1f}  IAD fall-backs {report.n_fallback}")
         return state, steps, snap_index, k_snap, next_snap
 
-    def fail(self, state: ParticleState, index: int, why: str) -> None:
+    def fail(self, state: ParticleState, index: int, why: str,
+             kind: type[RuntimeFailure] = RuntimeFailure) -> None:
         path = self.outdir / f"{self.cfg.output.prefix}_last_good.hdf5"
         # SnapshotIndex is that of the newest regular snapshot, so that a restart from this
         # file carries on the numbering without a gap
         self.write(state, max(index - 1, 0), path)
-        raise RuntimeFailure(f"run stopped: step {state.step + 1} (from t = {state.time:.6g}) failed: "
+        raise kind(f"run stopped: step {state.step + 1} (from t = {state.time:.6g}) failed: "
                              f"{why}. The last good state (step {state.step}) is in {path}; "
                              f"to go on from it once the cause is fixed, run with --restart {path}")
 
