@@ -85,3 +85,29 @@ def growth_figure(curves: Sequence[tuple[str, np.ndarray, np.ndarray]], rates: S
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def add_growth_fit(out: dict, outdir: Path | None, fit_start: float, fit_end: float,
+                   time: float) -> dict:
+    """With a run's series (``outdir``: its scene_diagnostics.csv), the growth rate fitted over
+    [fit_start, min(fit_end, time)] into ``out`` (which holds the linear ``rate_sharp`` and
+    ``rate_smooth``): rate, fit_residual, the ratios to both linear rates, the first and the
+    largest amplitude of the series. ``out`` unchanged without a series; returns it."""
+    if outdir is None or not (Path(outdir) / "scene_diagnostics.csv").is_file():
+        return out
+    t, a = series(outdir)
+    rate, resid = fit_rate(t, a, fit_start, min(fit_end, float(time)))
+    out.update(amplitude_0=float(a[0]), rate=rate, fit_residual=resid,
+               rate_over_sharp=rate / out["rate_sharp"], rate_over_smooth=rate / out["rate_smooth"],
+               amplitude_max=float(np.max(a)))
+    return out
+
+
+def write_report(result: dict, cfg, outdir: Path, filename: str) -> dict:
+    """A growth scene's report: ``result`` with the run's scheme and volume, as JSON."""
+    import json
+
+    result["scheme"] = cfg.sph.scheme
+    result["volume"] = cfg.sph.volume
+    (Path(outdir) / filename).write_text(json.dumps(result, indent=2) + "\n")
+    return result

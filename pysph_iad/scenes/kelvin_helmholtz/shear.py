@@ -12,7 +12,6 @@ particles per length in the band, and the rows follow the smoothed profile. u = 
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,8 @@ from pysph_iad.config import Config
 from pysph_iad.kernels import eta_from_nb
 from pysph_iad.reference.linear_modes import kh_rate, kh_sharp_rate
 from pysph_iad.scenes.base import Picture
-from pysph_iad.scenes.mode_growth import fit_rate, growth_figure, mode_amplitude, series
+from pysph_iad.scenes.mode_growth import (add_growth_fit, growth_figure, mode_amplitude, series,
+                                          write_report)
 from pysph_iad.setup.strata import strata
 from pysph_iad.state import ParticleState
 
@@ -113,19 +113,13 @@ def measure(cfg: Config, state: ParticleState, outdir: Path | None = None) -> di
     out: dict[str, float] = {"time": float(state.time), "n": state.n,
                              "amplitude": amplitude(cfg, state), "amplitude_0": p.amplitude}
     out.update(linear_rates(cfg))
-    if outdir is not None and (Path(outdir) / "scene_diagnostics.csv").is_file():
-        t, a = series(outdir)
-        rate, resid = fit_rate(t, a, p.fit_start, min(p.fit_end, float(state.time)))
-        out.update(rate=rate, fit_residual=resid, rate_over_sharp=rate / out["rate_sharp"],
-                   rate_over_smooth=rate / out["rate_smooth"], amplitude_max=float(np.max(a)))
+    add_growth_fit(out, outdir, p.fit_start, p.fit_end, state.time)
+    out["amplitude_0"] = p.amplitude          # the seed (the series' first value is after it)
     return out
 
 
 def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
-    result = measure(cfg, state, outdir)
-    result["scheme"] = cfg.sph.scheme          # type: ignore[assignment]
-    result["volume"] = cfg.sph.volume          # type: ignore[assignment]
-    (Path(outdir) / "kh_growth.json").write_text(json.dumps(result, indent=2) + "\n")
+    result = write_report(measure(cfg, state, outdir), cfg, outdir, "kh_growth.json")
     print(f"Kelvin-Helmholtz at t={result['time']:.4g}: mode amplitude {result['amplitude']:.4g} "
           f"(seed {cfg.scene.amplitude:g}); growth rate {result.get('rate', float('nan')):.3f} over "
           f"t in [{cfg.scene.fit_start:g}, {min(cfg.scene.fit_end, result['time']):g}] against "
