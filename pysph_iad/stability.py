@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pysph_iad.io.diagnostics import conserved
+from pysph_iad.io.diagnostics import energies
 from pysph_iad.state import ParticleState
 
 #: snapshot metadata keys of the guard's reference (a restart carries on from them)
@@ -46,14 +46,14 @@ class EnergyGuard:
         if all(k in meta for k in META_KEYS):
             return cls(bound, float(meta["EnergyReference"]), float(meta["EnergyScale"]),
                        float(meta["ExternalWork"]), power)
-        c = conserved(state)
+        c = energies(state)
         scale = c["e_kin"] + c["e_int"] + abs(c["e_pot"])
         return cls(bound, c["e_tot"], scale if scale > 0 else 1.0, 0.0, power)
 
     def error(self, state: ParticleState, power: float, dt: float) -> tuple[float, float]:
         """(relative energy error, external work) of ``state``, a step dt after the last one."""
         work = self.work + 0.5 * (self.power + power) * dt
-        return abs(conserved(state)["e_tot"] - self.e0 - work) / self.scale, work
+        return abs(energies(state)["e_tot"] - self.e0 - work) / self.scale, work
 
     def check(self, state: ParticleState, power: float, dt: float) -> str:
         """'' and the state accepted, or why it is refused (the error past the bound)."""

@@ -25,15 +25,23 @@ BOUND_COLUMNS = COLUMNS[-9:-2]
 WORK_COLUMNS = COLUMNS[-2:]
 
 
-def conserved(state: ParticleState) -> dict[str, float]:
+def energies(state: ParticleState) -> dict[str, float]:
+    """E_kin, E_int, E_pot and their sum (what the energy guard checks every step)."""
     m = state.mass
     e_kin = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", state.vel, state.vel)))
     e_int = float(np.sum(m * state.u))
     e_pot = 0.5 * float(np.sum(m * state.phi))   # zero unless self-gravity is on
+    return {"e_kin": e_kin, "e_int": e_int, "e_pot": e_pot, "e_tot": e_kin + e_int + e_pot}
+
+
+def conserved(state: ParticleState) -> dict[str, float]:
+    """The energies, linear and angular momentum and the centre of mass (a diagnostics row)."""
+    m = state.mass
+    e = energies(state)
     p = (m[:, None] * state.vel).sum(axis=0)
     l = (m[:, None] * np.cross(state.pos, state.vel)).sum(axis=0)
     com = (m[:, None] * state.pos).sum(axis=0) / m.sum()
-    return {"e_kin": e_kin, "e_int": e_int, "e_pot": e_pot, "e_tot": e_kin + e_int + e_pot,
+    return {**e,
             "px": p[0], "py": p[1], "pz": p[2], "lx": l[0], "ly": l[1], "lz": l[2],
             "com_x": com[0], "com_y": com[1], "com_z": com[2]}
 
