@@ -258,9 +258,9 @@ def test_rt_restart_is_bit_exact_with_walls_and_gravity(tmp_path: Path) -> None:
     assert (a / "scene_diagnostics.csv").read_text() == (b / "scene_diagnostics.csv").read_text()
 
 
-@pytest.mark.validation
 def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) -> None:
-    """``instability-study --quick`` (12 tiny runs, ~2 min): every run reaches t_end and the
+    """``instability-study --quick`` (12 tiny runs, 17 s on the idle machine; in the default
+    suite so that the README's command is checked): every run reaches t_end and the
     three figures and the table are written, one row per run."""
     import json
     from pysph_iad.studies import command
