@@ -345,6 +345,7 @@ def test_config_module_does_not_import_scene_setups() -> None:
                       "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
                       "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",
                       "pysph_iad.scenes.polytrope.params",
+                      "pysph_iad.scenes.growth_scene",      # the 2D growth scenes' shared class
                       *(f"pysph_iad.scenes.{name}{sub}" for name in _BUILTIN for sub in ("", ".params"))}
 
 
@@ -375,13 +376,15 @@ def test_namelist_engine_is_a_leaf_and_config_and_scenes_do_not_import_each_othe
     for path in params:  # parameter groups: the engine only
         assert ours(path) <= {"pysph_iad.namelist", "pysph_iad.namelist.param"}, path
     # a scene package (what validation imports) names only the protocol and its params at
-    # module level; its implementation is imported inside the methods
+    # module level (the protocol may be a shared Scene subclass such as growth_scene's); its
+    # implementation is imported inside the methods
     for path in sorted((pkg / "scenes").glob("*/__init__.py")):
         top = ast.parse(path.read_text()).body
         mods = {n.module for n in top if isinstance(n, ast.ImportFrom)}
         mods |= {a.name for n in top if isinstance(n, ast.Import) for a in n.names}
         assert {m for m in mods if m.startswith("pysph_iad")} <= {
-            "pysph_iad.scenes.base", f"pysph_iad.scenes.{path.parent.name}.params"}, path
+            "pysph_iad.scenes.base", "pysph_iad.scenes.growth_scene",
+            f"pysph_iad.scenes.{path.parent.name}.params"}, path
 
 
 def test_overrides_are_in_the_kept_text(tmp_path: Path) -> None:

@@ -103,11 +103,23 @@ def add_growth_fit(out: dict, outdir: Path | None, fit_start: float, fit_end: fl
     return out
 
 
-def write_report(result: dict, cfg, outdir: Path, filename: str) -> dict:
-    """A growth scene's report: ``result`` with the run's scheme and volume, as JSON."""
+def write_report(result: dict, cfg, outdir: Path, filename: str, title: str = "",
+                 linear: tuple[str, str] = ("linear, smoothed", "sharp")) -> dict:
+    """A growth scene's report: ``result`` with the run's scheme and volume, as JSON, and (with
+    a ``title``) one line: the amplitude, the fitted rate over its window against the two
+    linear rates (named by ``linear``: the smoothed and the sharp one) and their ratios."""
     import json
 
     result["scheme"] = cfg.sph.scheme
     result["volume"] = cfg.sph.volume
     (Path(outdir) / filename).write_text(json.dumps(result, indent=2) + "\n")
+    if title:
+        nan = float("nan")
+        p = cfg.scene
+        print(f"{title} at t={result['time']:.4g}: mode amplitude {result['amplitude']:.4g} "
+              f"(seed {result.get('amplitude_0', nan):.4g}); growth rate {result.get('rate', nan):.3f} "
+              f"over t in [{p.fit_start:g}, {min(p.fit_end, result['time']):g}] against "
+              f"{result['rate_smooth']:.3f} ({linear[0]}) and {result['rate_sharp']:.3f} "
+              f"({linear[1]}): ratios {result.get('rate_over_smooth', nan):.3f}, "
+              f"{result.get('rate_over_sharp', nan):.3f}")
     return result

@@ -119,13 +119,8 @@ def measure(cfg: Config, state: ParticleState, outdir: Path | None = None) -> di
 
 
 def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
-    result = write_report(measure(cfg, state, outdir), cfg, outdir, "kh_growth.json")
-    print(f"Kelvin-Helmholtz at t={result['time']:.4g}: mode amplitude {result['amplitude']:.4g} "
-          f"(seed {cfg.scene.amplitude:g}); growth rate {result.get('rate', float('nan')):.3f} over "
-          f"t in [{cfg.scene.fit_start:g}, {min(cfg.scene.fit_end, result['time']):g}] against "
-          f"{result['rate_smooth']:.3f} (linear, smoothed layer) and {result['rate_sharp']:.3f} "
-          f"(sharp layer): ratios {result.get('rate_over_smooth', float('nan')):.3f}, "
-          f"{result.get('rate_over_sharp', float('nan')):.3f}")
+    result = write_report(measure(cfg, state, outdir), cfg, outdir, "kh_growth.json",
+                          "Kelvin-Helmholtz", ("linear, smoothed layer", "sharp layer"))
     return result
 
 

@@ -9,35 +9,25 @@ sqrt(A k g) and the smoothed interface's incompressible rate. Implementation: :m
 """
 from __future__ import annotations
 
-from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register_scene
+from pysph_iad.scenes.base import lazy_attributes, register_scene
+from pysph_iad.scenes.growth_scene import GrowthScene
 from pysph_iad.scenes.rayleigh_taylor.params import RayleighTaylorParams
 
 
-class RayleighTaylor(ModuleScene):
+class RayleighTaylor(GrowthScene):
     """A seeded heavy-over-light interface in uniform gravity, frozen walls."""
 
     name = "rayleigh_taylor"
+    label = "Rayleigh-Taylor"
+    periodic_y = False
     implementation = "pysph_iad.scenes.rayleigh_taylor.box"
     params = RayleighTaylorParams
     fields = ("frozen",)
     monitor_columns = ("amplitude", "e_kin_y", "work")
-    metrics = (Metric("amplitude", "mode amplitude", "{:.4g}"),
-               Metric("rate", "growth rate", "{:.3f}", legend="sigma {:.2f}"),
-               Metric("rate_over_smooth", "rate / linear (smoothed)", "{:.3f}"))
 
-    def cross_check(self, cfg):
+    def cross_check_more(self, cfg):
         out = []
         d, p = cfg.domain, cfg.scene
-        if d.ndim != 2:
-            out.append(("domain", "ndim", "the Rayleigh-Taylor box is 2D: set ndim = 2"))
-        if not d.periodic[0] or d.periodic[1]:
-            out.append(("domain", "periodic", "periodic in x, walls in y: set periodic = "
-                        ".true., .false."))
-        width = d.box_hi[0] - d.box_lo[0]
-        modes = width / p.wavelength
-        if abs(modes - round(modes)) > 1e-9 or round(modes) < 1:
-            out.append(("rayleigh_taylor", "wavelength", f"{p.wavelength:g} does not divide the "
-                        f"box width {width:g}"))
         if cfg.gravity.enabled:
             out.append(("gravity", "enabled", "the box has a uniform field (&rayleigh_taylor g), "
                         "not self-gravity"))

@@ -139,12 +139,8 @@ def measure(cfg: Config, state: ParticleState, outdir: Path | None = None) -> di
 
 
 def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
-    result = write_report(measure(cfg, state, outdir), cfg, outdir, "rt_growth.json")
-    print(f"Rayleigh-Taylor at t={result['time']:.4g}: mode amplitude {result['amplitude']:.4g}; "
-          f"growth rate {result.get('rate', float('nan')):.3f} over t in [{cfg.scene.fit_start:g}, "
-          f"{min(cfg.scene.fit_end, result['time']):g}] against {result['rate_smooth']:.3f} (linear, "
-          f"smoothed interface) and {result['rate_sharp']:.3f} (sqrt(A k g)): ratios "
-          f"{result.get('rate_over_smooth', float('nan')):.3f}, {result.get('rate_over_sharp', float('nan')):.3f}")
+    result = write_report(measure(cfg, state, outdir), cfg, outdir, "rt_growth.json",
+                          "Rayleigh-Taylor", ("linear, smoothed interface", "sqrt(A k g)"))
     return result
 
 
