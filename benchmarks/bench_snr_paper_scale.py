@@ -14,6 +14,12 @@ Not part of the test suite. On the shared 2-core machine the timings are noisy.
 
     OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_snr_paper_scale.py [--steps 3]
         [--threads 2] [--scheme iad0] [--relax-steps 0] [--ejecta 257776] [--nb 100]
+        [--ambient-gap 0.5] [--direction gradient|radial]
+
+``--ambient-gap`` is ``&snr ambient_gap`` (0: the lattice cut at R_ej, where an ambient point
+can sit next to an edge ejecta particle: the first step collapses to ~256 s at this scale,
+see benchmarks/snr_dt_diagnosis.py and the README; 0.5: half an ambient spacing between the
+two sets), ``--direction`` is ``&viscosity direction``.
 """
 from __future__ import annotations
 
@@ -21,6 +27,8 @@ import argparse
 import resource
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,21 +46,25 @@ def main() -> None:
     ap.add_argument("--mass-ratio", type=float, default=4.7)
     ap.add_argument("--nb", type=float, default=100.0)
     ap.add_argument("--relax-steps", type=int, default=0)
+    ap.add_argument("--ambient-gap", type=float, default=0.0)
+    ap.add_argument("--direction", default="gradient", choices=["gradient", "radial"])
     a = ap.parse_args()
 
     from pysph_iad.edges import available_bytes, estimate_bytes
     from pysph_iad.integrator import kdk_step
     from pysph_iad.loader import load_config
-    from pysph_iad.scenes.snr.remnant import setup
+    from pysph_iad.scenes.snr.model import PC
+    from pysph_iad.scenes.snr.remnant import centre, setup
     from pysph_iad.step import Step, set_threads
 
     set_threads(a.threads)
-    snr = {"ejecta_particles": a.ejecta, "mass_ratio": a.mass_ratio}
+    snr = {"ejecta_particles": a.ejecta, "mass_ratio": a.mass_ratio, "ambient_gap": a.ambient_gap}
     if a.relax_steps > 0:
         snr |= {"relax": "tangential", "relax_max_steps": a.relax_steps, "relax_tol": 1e-9}
     else:
         snr["relax"] = "none"
-    cfg = load_config(ROOT / "inputs" / "snr.nml", {"snr": snr, "sph": {"nb": a.nb, "scheme": a.scheme}})
+    cfg = load_config(ROOT / "inputs" / "snr.nml", {"snr": snr, "sph": {"nb": a.nb, "scheme": a.scheme},
+                                                   "viscosity": {"direction": a.direction}})
     t = time.perf_counter()
     state = setup(cfg)
     t_setup = time.perf_counter() - t
@@ -69,20 +81,26 @@ def main() -> None:
     state.dt = rep.dt
     print(f"first evaluation (h converged from the guesses): {t_first:.1f} s, dt {rep.dt:.3e} s "
           f"({rep.dt_criterion}), nb mean {rep.nneigh_mean:.1f}; peak RSS {rss_gib():.2f} GiB")
-    walls = []
+    walls, cpus = [], []
     for k in range(a.steps):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         state, rep = kdk_step(state, step, state.dt)
         walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
         state.dt = rep.dt
-        print(f"step {k + 1}: {walls[-1]:.2f} s ({1e6 * walls[-1] / state.n:.2f} us/particle), "
-              f"next dt {rep.dt:.3e} s ({rep.dt_criterion}); peak RSS {rss_gib():.2f} GiB")
+        i = int(np.argmin(step.dt_part))
+        print(f"step {k + 1}: {walls[-1]:.2f} s wall, {cpus[-1]:.2f} s CPU ({1e6 * walls[-1] / state.n:.2f} "
+              f"us/particle), t {state.time:.3e} s, next dt {rep.dt:.3e} s ({rep.dt_criterion}, "
+              f"set by an {'ejecta' if state.origin[i] == 1 else 'ambient'} particle at r/R_ej "
+              f"{np.linalg.norm(state.pos[i] - centre(cfg)) / (cfg.scene.r_ej * PC):.3f}); "
+              f"peak RSS {rss_gib():.2f} GiB", flush=True)
     if walls:
         walls.sort()
         med = walls[len(walls) // 2]
         print(f"median step {med:.2f} s = {1e6 * med / state.n:.2f} us per particle per step "
               f"({a.threads} threads, {a.scheme}, nb {a.nb:g}); peak RSS {rss_gib():.2f} GiB "
-              f"= {rss_gib() * 2**30 / state.n:.0f} B per particle")
+              f"= {rss_gib() * 2**30 / state.n:.0f} B per particle; median CPU "
+              f"{sorted(cpus)[len(cpus) // 2]:.2f} s per step")
 
 
 if __name__ == "__main__":

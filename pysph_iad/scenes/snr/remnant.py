@@ -15,7 +15,8 @@ Set-up (cgs; the box centre c is the explosion centre):
   rotated lattice): the total momentum is 0 to round-off;
 * ambient medium: a bcc lattice filling the &domain box at rho_ambient (cells of side
   (2 m_AM/rho)^(1/3), m_AM = mass_ratio m_ej, rounded to whole cells per side: m_AM is then
-  rho V / N_cells / 2 exactly), the points within R_ej of c removed, at rest, u from
+  rho V / N_cells / 2 exactly), the points within R_ej (+ ambient_gap spacings) of c removed,
+  at rest, u from
   ``t_ambient``. Origin 1 ejecta, 0 ambient (field ``origin``); ids 1..N_ej then ambient.
 
 Measures (from radial profiles about c in bins of half the ambient spacing; each bin's mean SPH
@@ -169,7 +170,8 @@ def setup(cfg: Config, outdir: Path | None = None, log=print) -> ParticleState:
     lo, hi = np.array(cfg.domain.box_lo, dtype=float), np.array(cfg.domain.box_hi, dtype=float)
     amb, nc = bcc_lattice(lo, hi, cell)
     m_am = p.rho_ambient * float(np.prod(hi - lo)) / (2.0 * float(np.prod(nc)))
-    amb = amb[np.linalg.norm(amb - c, axis=1) >= p.r_ej * PC]
+    gap = p.ambient_gap * (m_am / p.rho_ambient) ** (1.0 / 3.0)
+    amb = amb[np.linalg.norm(amb - c, axis=1) >= p.r_ej * PC + gap]
     n_ej, n_am = ej.n, amb.shape[0]
     eta = eta_from_nb(cfg.sph.nb, 3)
     h_am = np.full(n_am, eta * (m_am / p.rho_ambient) ** (1.0 / 3.0))
@@ -454,3 +456,122 @@ def profile_figure(cfg: Config, state: ParticleState, path: Path, title: str = "
 
 def figures(cfg: Config, state: ParticleState, outdir: Path) -> list[Path]:
     return [profile_figure(cfg, state, Path(outdir) / "snr_profiles.png")]
+
+
+# ------------------------------------------------------------------ Fig. 5: the IAD matrix
+_TAU_DIAG = ((0, "xx"), (1, "yy"), (2, "zz"))
+_TAU_OFF = ((3, "xy"), (4, "xz"), (5, "yz"))
+
+
+def iad_tau(cfg: Config, state: ParticleState) -> dict:
+    """The IAD0 matrix tau of eq. 5 of every particle of ``state`` (its positions, masses and
+    h; a copy is evaluated, ``state`` is left alone), from one evaluation with the tensor
+    scheme whatever the run's was: tau = c^-1, c the coefficients the step computes. Returns
+    the evaluated copy (in tree order), ``tau`` (n, 6: xx, yy, zz, xy, xz, yz) and ``tensor``:
+    False where the step's guard used the vector form instead (too few neighbours or an
+    ill-conditioned tau; c is then delta_ij / tau^a and says nothing of tau itself)."""
+    import dataclasses
+    from pysph_iad.step import Step
+    st = state.copy()
+    tensor_cfg = dataclasses.replace(cfg, sph=dataclasses.replace(cfg.sph, scheme="iad0"))
+    step = Step.from_config(tensor_cfg)
+    step.compute(st)
+    c = np.asarray(step.cij).T                      # (n, 6)
+    mat = np.empty((st.n, 3, 3))
+    for k, (i, j) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))):
+        mat[:, i, j] = mat[:, j, i] = c[:, k]
+    tensor = st.iad_fallback == 0
+    tau_m = np.zeros_like(mat)
+    tau_m[tensor] = np.linalg.inv(mat[tensor])
+    tau = np.stack([tau_m[:, 0, 0], tau_m[:, 1, 1], tau_m[:, 2, 2], tau_m[:, 0, 1],
+                    tau_m[:, 0, 2], tau_m[:, 1, 2]], axis=1)
+    return {"state": st, "tau": tau, "tensor": tensor, "tau_coef": float(step.kernel.tau_coef)}
+
+
+def tau_profile(cfg: Config, state: ParticleState) -> dict:
+    """Fig. 5's numbers: tau_ii/h^2 and tau_ij/h^2 (i != j) against radius about the centre
+    (particles where the tensor form holds), their shell means (bins of the ambient spacing),
+    the analytic tau_ii/h^2 of eq. 17 for a uniform medium (the kernel's tau_coef), and per
+    region (ejecta inside the reverse shock, the shell between reverse and forward shock, the
+    medium outside) the mean of tau_ii/(tau_coef h^2) and the rms of tau_ij/(tau_coef h^2)."""
+    res = iad_tau(cfg, state)
+    st, tau, ok = res["state"], res["tau"], res["tensor"]
+    h2 = st.h ** 2
+    r = np.linalg.norm(st.pos - centre(cfg), axis=1)
+    diag = tau[:, :3] / h2[:, None]
+    off = tau[:, 3:] / h2[:, None]
+    half = min(0.5 * (cfg.domain.box_hi[k] - cfg.domain.box_lo[k]) for k in range(3))
+    dr = ambient_spacing(cfg, st)
+    edges = np.arange(0.0, half + dr, dr)
+    idx = np.digitize(r, edges) - 1
+    inb = ok & (idx < edges.size - 1)
+    nbin = edges.size - 1
+    cnt = np.bincount(idx[inb], minlength=nbin)[:nbin]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_diag = np.bincount(idx[inb], weights=diag[inb].mean(axis=1), minlength=nbin)[:nbin] / cnt
+        rms_off = np.sqrt(np.bincount(idx[inb], weights=(off[inb] ** 2).mean(axis=1),
+                                      minlength=nbin)[:nbin] / cnt)
+    radii = shock_radii(cfg, st)
+    coef = res["tau_coef"]
+    regions = {}
+    r_rs, r_fs = radii["r_rs"], radii["r_fs"]
+    for name, sel in (("ejecta_inside_rs", np.isfinite(r_rs) & (r < r_rs)),
+                      ("shell_rs_fs", np.isfinite(r_rs) & np.isfinite(r_fs) & (r >= r_rs) & (r <= r_fs)),
+                      ("medium_outside_fs", np.isfinite(r_fs) & (r > r_fs) & (r < half))):
+        s = sel & ok
+        regions[name] = {"particles": int(s.sum()),
+                         "tau_ii_over_analytic": float(diag[s].mean() / coef) if s.any() else math.nan,
+                         "tau_ii_spread": float(diag[s].std() / coef) if s.any() else math.nan,
+                         "tau_ij_rms_over_analytic": float(np.sqrt((off[s] ** 2).mean()) / coef)
+                         if s.any() else math.nan}
+    return {"r": r, "diag": diag, "off": off, "tensor": ok, "origin": st.origin.copy(),
+            "bins_r": 0.5 * (edges[:-1] + edges[1:]), "bins_diag": mean_diag, "bins_off_rms": rms_off,
+            "tau_coef": coef, "radii": radii, "regions": regions, "time": float(st.time),
+            "vector_fallbacks": int((~ok).sum())}
+
+
+def tau_figure(cfg: Config, state: ParticleState, path: Path, title: str = "") -> tuple[Path, dict]:
+    """Fig. 5: tau_ii/h^2 (upper) and tau_ij/h^2, i != j (lower) of the IAD0 matrix against
+    radius, particles (a random subset) and shell means, the analytic tau_ii/h^2 (eq. 17)
+    dashed, the forward shock, contact and reverse shock marked. Returns the path and the
+    numbers (tau_profile without the per-particle arrays)."""
+    from matplotlib.figure import Figure
+    prof = tau_profile(cfg, state)
+    r = prof["r"] / PC
+    ok = prof["tensor"]
+    rng = np.random.default_rng(0)
+    show = ok & (rng.random(r.size) < min(1.0, 30000 / max(r.size, 1)))
+    fig = Figure(figsize=(7.0, 7.0))
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, arr, comps, lab in ((axes[0], prof["diag"], _TAU_DIAG, r"$\tau_{ii}/h^2$"),
+                                (axes[1], prof["off"], _TAU_OFF, r"$\tau_{ij}/h^2$, $i \neq j$")):
+        for k, (_, name) in enumerate(comps):
+            ax.plot(r[show], arr[show, k], ",", color=f"C{k}", alpha=0.4, label=name)
+        ax.set_ylabel(lab)
+    axes[0].plot(prof["bins_r"] / PC, prof["bins_diag"], "k-", lw=1, label="shell mean")
+    axes[1].plot(prof["bins_r"] / PC, prof["bins_off_rms"], "k-", lw=1, label="shell rms")
+    axes[0].axhline(prof["tau_coef"], color="k", ls="--", lw=1,
+                    label=f"analytic (eq. 17) {prof['tau_coef']:.3f}")
+    axes[1].axhline(0.0, color="k", ls="--", lw=1)
+    for key, ls, name in (("r_fs", "--", "forward shock"), ("r_cd", ":", "contact"),
+                          ("r_rs", "-.", "reverse shock")):
+        x = prof["radii"][key]
+        if np.isfinite(x):
+            for ax in axes:
+                ax.axvline(x / PC, color="0.4", ls=ls, lw=0.8)
+            axes[0].plot([], [], color="0.4", ls=ls, lw=0.8, label=f"{name} {x / PC:.2f} pc")
+    axes[0].set_ylim(0.0, 3.0 * prof["tau_coef"])
+    lim = 1.5 * prof["tau_coef"]
+    axes[1].set_ylim(-lim, lim)
+    axes[0].legend(fontsize=7, markerscale=20, ncol=2)
+    axes[1].legend(fontsize=7, markerscale=20, ncol=2)
+    half = min(0.5 * (cfg.domain.box_hi[k] - cfg.domain.box_lo[k]) for k in range(3))
+    axes[1].set_xlim(0.0, 1.05 * half / PC)
+    axes[1].set_xlabel("r [pc]")
+    axes[0].set_title(title or f"IAD0 matrix, t = {prof['time'] / YR:.0f} yr (the paper's Fig. 5)",
+                      fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    keep = {k: v for k, v in prof.items() if k in ("tau_coef", "radii", "regions", "time",
+                                                    "vector_fallbacks")}
+    return Path(path), keep
