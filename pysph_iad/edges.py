@@ -57,7 +57,14 @@ def _alive(pid: int) -> bool:
 
 
 def particle_number(cfg) -> int | None:
-    """The scene's particle number from its parameters (None where it cannot be told)."""
+    """The scene's particle number from its parameters (None where it cannot be told): the
+    scene's own count (Scene.particle_number, e.g. the snr's ejecta + ambient lattice), else
+    the ``particles`` or ``nside`` key."""
+    from pysph_iad.scenes.base import find_scene
+    scene = find_scene(getattr(cfg.run, "scene", None))
+    n = scene.particle_number(cfg) if scene is not None else None
+    if n is not None:
+        return int(n)
     p = cfg.scene
     if hasattr(p, "particles"):
         return int(p.particles)

@@ -210,6 +210,12 @@ class Scene:
         """Scene-specific figures of a finished run (beside plot's generic ones)."""
         return []
 
+    def particle_number(self, cfg: "Config") -> int | None:
+        """The number of particles the set-up will make, told from the parameters without
+        building them (the driver's memory pre-check, pysph_iad.edges); None: the generic
+        ``particles`` / ``nside`` keys, or unknown. Keep it cheap (no set-up)."""
+        return None
+
     def pictures(self, cfg: "Config", state: "ParticleState", meta: Any) -> list[Picture]:
         """The kernel-rendered pictures of a snapshot (``meta``: its SnapshotMeta) that
         ``plot`` and ``frames`` draw, the scene's paper figures."""

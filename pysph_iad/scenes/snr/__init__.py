@@ -26,6 +26,12 @@ class SnrScene(ModuleScene):
                Metric("rt_mode_fraction", "RT mode", "{:.3g}"),
                Metric("mix_width_pc", "mixing width [pc]", "{:.3f}"))
 
+    def particle_number(self, cfg):
+        """Ejecta + ambient from the parameters (model.particle_counts; no set-up)."""
+        from pysph_iad.scenes.snr.model import particle_counts
+        n_ej, n_am = particle_counts(cfg)
+        return n_ej + n_am
+
     def cross_check(self, cfg):
         """3D, no gravity, and a box that holds the remnant until t_end (model.box_problems)."""
         from pysph_iad.scenes.snr.model import box_problems

@@ -69,6 +69,24 @@ def ambient_cell(p, gamma: float = 5.0 / 3.0) -> dict:
             **tot}
 
 
+def particle_counts(cfg) -> tuple[int, int]:
+    """(ejecta, ambient) particle numbers the set-up will make, without building them: the
+    ejecta count requested ('stretched' differs by less than one lattice shell), and the bcc
+    lattice of whole cells per box side (as remnant.bcc_lattice rounds them) less the points
+    the sphere of R_ej (+ ambient_gap spacings) removes, estimated by its volume (the surface's
+    lattice points make the estimate differ from the set-up by ~0.1%)."""
+    p, d = cfg.scene, cfg.domain
+    lat = ambient_cell(p)
+    ext = [d.box_hi[k] - d.box_lo[k] for k in range(3)]
+    nc = [max(1, round(e / lat["cell"])) for e in ext]
+    cells = nc[0] * nc[1] * nc[2]
+    m_am = p.rho_ambient * ext[0] * ext[1] * ext[2] / (2.0 * cells)
+    spacing = (m_am / p.rho_ambient) ** (1.0 / 3.0)
+    r_cut = p.r_ej * PC + p.ambient_gap * spacing
+    inside = 4.0 * math.pi / 3.0 * r_cut ** 3 * p.rho_ambient / m_am
+    return int(p.ejecta_particles), max(0, int(round(2 * cells - inside)))
+
+
 def box_problems(cfg) -> list[tuple[str, str | None, str]]:
     """The set-up check: the forward shock (its Sedov-Taylor upper bound at t0 + t_end, times
     box_margin, plus one ambient smoothing length, the width SPH spreads it over) must stay
