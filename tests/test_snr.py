@@ -142,6 +142,74 @@ def test_box_check_refuses_a_small_box():
         load_config(NML, {"run": {"t_end": 951 * YR}})
 
 
+def test_ambient_gap_clears_the_interface_and_the_counts_are_told():
+    """ambient_gap = 0.5 removes exactly the lattice points within half an ambient spacing
+    outside R_ej (the ejecta unchanged), so no ambient point lies nearer than that to any
+    ejecta particle (the paper scale's first-step collapse: an edge particle flying into a
+    lattice point); the memory pre-check's count (model.particle_counts, through
+    edges.particle_number) is the set-up's to 0.5% for both placements and gaps (measured
+    <= 0.12% at 2000 ejecta)."""
+    from pysph_iad.edges import particle_number
+    from pysph_iad.scenes.snr.remnant import centre, setup
+    states = {}
+    for gap in (0.0, 0.5):
+        for placement in ("random", "stretched"):
+            cfg = snr_config(ejecta_particles=2000, relax="none", ambient_gap=gap,
+                             ejecta_placement=placement)
+            st = setup(cfg, log=lambda msg: None)
+            assert abs(particle_number(cfg) / st.n - 1) < 5e-3, (gap, placement, st.n)
+            states[gap, placement] = (cfg, st)
+    cfg, st0 = states[0.0, "random"]
+    _, st1 = states[0.5, "random"]
+    ej0, ej1 = st0.origin == 1, st1.origin == 1
+    assert np.array_equal(st0.pos[ej0], st1.pos[ej1]) and np.array_equal(st0.vel[ej0], st1.vel[ej1])
+    c = centre(cfg)
+    spacing = (st0.mass[~ej0][0] / cfg.scene.rho_ambient) ** (1.0 / 3.0)
+    r_amb0 = np.linalg.norm(st0.pos[~ej0] - c, axis=1)
+    kept = r_amb0 >= cfg.scene.r_ej * PC + 0.5 * spacing
+    assert 0 < np.count_nonzero(~kept) == (~ej0).sum() - (~ej1).sum()
+    assert np.array_equal(np.sort(r_amb0[kept]), np.sort(np.linalg.norm(st1.pos[~ej1] - c, axis=1)))
+    # the nearest ejecta-ambient distance: >= half a spacing with the gap, far less without
+    from scipy.spatial import cKDTree
+    d0 = cKDTree(st0.pos[~ej0]).query(st0.pos[ej0])[0].min()
+    d1 = cKDTree(st1.pos[~ej1]).query(st1.pos[ej1])[0].min()
+    assert d1 >= 0.5 * spacing > d0, (d1 / spacing, d0 / spacing)
+
+
+def test_memory_check_refuses_a_paper_scale_remnant_beyond_memory(monkeypatch):
+    """The driver's pre-check counts the snr's particles (it knew only particles / nside):
+    the paper scale, 1.48e6 particles, needs ~1.5 GiB by the estimate and is refused with
+    1 GiB available, accepted with 4."""
+    from pysph_iad import edges
+    from pysph_iad.errors import PysphError
+    cfg = load_config(NML, {"snr": {"ejecta_particles": 257776, "mass_ratio": 4.7}})
+    n = edges.particle_number(cfg)
+    assert abs(n - 1480858) < 0.002 * 1480858, n          # the set-up's, benchmarks/bench_snr_paper_scale.py
+    monkeypatch.setattr(edges, "available_bytes", lambda: 2.0 ** 30)
+    with pytest.raises(PysphError, match="1480"):
+        edges.check_memory(cfg)
+    monkeypatch.setattr(edges, "available_bytes", lambda: 4 * 2.0 ** 30)
+    edges.check_memory(cfg)
+
+
+def test_fig5_tau_of_the_lattice_is_eq17_and_of_random_ejecta_is_not():
+    """Fig. 5's numbers (remnant.tau_profile): tau of the ambient bcc lattice away from the
+    ejecta and the box edge is isotropic (off-diagonal < 1e-3 of eq. 17's tau_ii; measured
+    1.5e-4) and within 2% of eq. 17 (measured 0.987, spread 1e-5); the unrelaxed random ejecta
+    deviate by tens of per cent (measured mean 0.62, spread 0.23, off-diagonal rms 0.16), the
+    paper's "large deviation of tau_ii from its analytical estimation"."""
+    from pysph_iad.scenes.snr.remnant import setup, tau_profile
+    cfg = snr_config(ejecta_particles=2000, relax="none")
+    p = tau_profile(cfg, setup(cfg, log=lambda msg: None))
+    r, ok, coef = p["r"], p["tensor"], p["tau_coef"]
+    lat = ok & (p["origin"] == 0) & (r > 2 * PC) & (r < 3.5 * PC)
+    d, o = p["diag"][lat] / coef, p["off"][lat] / coef
+    assert lat.sum() > 1000 and np.abs(d - 1).max() < 0.02 and np.abs(o).max() < 1e-3
+    ej = ok & (p["origin"] == 1) & (r < 0.8 * PC)
+    d, o = p["diag"][ej] / coef, p["off"][ej] / coef
+    assert abs(d.mean() - 1) > 0.2 and d.std() > 0.1 and np.sqrt((o ** 2).mean()) > 0.05
+
+
 # ------------------------------------------------------------------ a small remnant
 @cache
 def snr_run(ejecta: int):
@@ -188,17 +256,27 @@ def test_origins_survive_a_restart_bit_exactly(tmp_path):
 
 
 def test_snr_study_quick_writes_table1_and_figures(tmp_path):
-    """`snr-study --quick` (two schemes here): Table 1 beside the paper's |dE|/E0, Figs. 4
-    and 6 and the growth curves are written; a smoke test of the study, not a measurement."""
+    """`snr-study --quick --model B` (two schemes here: the paper's B2, B1): Table 1 beside
+    the paper's numbers, Figs. 4, 5 and 6 and the growth curves are written, and `--fig5
+    SNAPSHOT` draws Fig. 5 of a snapshot alone with the same numbers; a smoke test of the
+    study, not a measurement."""
     import json
     from pysph_iad.studies import command
-    assert command("snr-study")(["--quick", "--schemes", "std", "iad0", "--t-end-yr", "30",
-                                 "--threads", "2", "--output", str(tmp_path)]) == 0
+    assert command("snr-study")(["--quick", "--model", "B", "--schemes", "std", "iad0",
+                                 "--t-end-yr", "30", "--threads", "2", "--output", str(tmp_path)]) == 0
     rows = {r["case"]: r for r in json.loads((tmp_path / "snr_table1.json").read_text())}
     assert set(rows) == {"std", "iad0"}
     assert rows["iad0"]["paper_de_e0"] == 6.5e-3 and rows["std"]["paper_de_e0"] == 1.3e-2
+    assert rows["iad0"]["paper_model"] == "B1" and rows["std"]["paper_model"] == "B2"
+    assert rows["iad0"]["paper_l_ratio"] == 5.5e-5
     for r in rows.values():
         assert 0 <= r["de_e0"] < 1e-2 and r["n_ejecta"] == 300 and r["time_yr"] == pytest.approx(30)
     for name in ("snr_table1.md", "snr_fig4.png", "snr_fig6_std.png", "snr_fig6_iad0.png",
-                 "snr_growth.png"):
+                 "snr_fig5_std.png", "snr_fig5_iad0.png", "snr_growth.png"):
         assert (tmp_path / name).stat().st_size > 0, name
+    fig5 = json.loads((tmp_path / "snr_fig5.json").read_text())
+    snap = latest_snapshot(tmp_path / "runs" / "iad0")
+    assert command("snr-study")(["--fig5", str(snap), "--output", str(tmp_path / "f5")]) == 0
+    alone = json.loads((tmp_path / "f5" / f"snr_fig5_{snap.stem}.json").read_text())
+    assert alone["regions"] == fig5["iad0"]["regions"]
+    assert 0.5 < fig5["iad0"]["regions"]["medium_outside_fs"]["tau_ii_over_analytic"] < 1.1
