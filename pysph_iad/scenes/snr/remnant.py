@@ -145,6 +145,18 @@ def perturbation(cfg: Config, x: np.ndarray) -> np.ndarray:
     return p.perturb_delta * 1e5 * (1.0 - np.exp(-(r / rej) ** 2)) * np.cos(p.perturb_mode * theta)
 
 
+def _interface_gap(ej: np.ndarray, amb: np.ndarray, c: np.ndarray, r_ej: float, shell: float) -> float:
+    """The smallest distance between an ejecta and an ambient point, among those within
+    ``shell`` of the ejecta's edge R_ej (inf when either side has none there)."""
+    from scipy.spatial import cKDTree
+    re = np.linalg.norm(ej - c, axis=1)
+    ra = np.linalg.norm(amb - c, axis=1)
+    e, a = ej[re > r_ej - shell], amb[ra < r_ej + shell]
+    if not (len(e) and len(a)):
+        return math.inf
+    return float(cKDTree(a).query(e)[0].min())
+
+
 def setup(cfg: Config, outdir: Path | None = None, log=print) -> ParticleState:
     """Ejecta and ambient medium (see the module's docstring); the relaxation's outcome is in
     ``setup_info(state)`` terms printed once."""
@@ -184,6 +196,10 @@ def setup(cfg: Config, outdir: Path | None = None, log=print) -> ParticleState:
         h=np.concatenate([ej.h, h_am]), ids=np.arange(1, n_ej + n_am + 1, dtype=np.int64),
         extra_fields=("origin",))
     state.origin[:n_ej] = 1
+    spacing = (m_am / p.rho_ambient) ** (1.0 / 3.0)
+    near = _interface_gap(x + c, amb, c, p.r_ej * PC, gap + 2.0 * spacing) / spacing
+    log(f"snr: the nearest ejecta-ambient pair is {near:.3f} ambient spacings apart "
+        f"(ambient_gap {p.ambient_gap:g})")
     log(f"snr: {n_ej} ejecta particles of {m_ej:.4g} g + {n_am} ambient of {m_am:.4g} g "
         f"(bcc {nc[0]}x{nc[1]}x{nc[2]} cells; m_AM/m_ej = {m_am / m_ej:.3f}), ejecta "
         f"{ej.mass.sum() / 1.989e33:.4g} Msun, E_kin {0.5 * np.sum(ej.mass * np.einsum('ij,ij->i', v_ej, v_ej)):.4g} erg")
