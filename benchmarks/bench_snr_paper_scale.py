@@ -16,10 +16,10 @@ Not part of the test suite. On the shared 2-core machine the timings are noisy.
         [--threads 2] [--scheme iad0] [--relax-steps 0] [--ejecta 257776] [--nb 100]
         [--ambient-gap 0.5] [--direction gradient|radial]
 
-``--ambient-gap`` is ``&snr ambient_gap`` (0: the lattice cut at R_ej, where an ambient point
-can sit next to an edge ejecta particle: the first step collapses to ~256 s at this scale,
-see benchmarks/snr_dt_diagnosis.py and the README; 0.5: half an ambient spacing between the
-two sets), ``--direction`` is ``&viscosity direction``.
+``--ambient-gap`` is ``&snr ambient_gap`` (default: the namelist's 0.5, half an ambient
+spacing between the two sets; 0: the lattice cut at R_ej, where an ambient point can sit next
+to an edge ejecta particle: the first step collapses to ~256 s at this scale, see
+benchmarks/snr_dt_diagnosis.py and the README), ``--direction`` is ``&viscosity direction``.
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def main() -> None:
     ap.add_argument("--mass-ratio", type=float, default=4.7)
     ap.add_argument("--nb", type=float, default=100.0)
     ap.add_argument("--relax-steps", type=int, default=0)
-    ap.add_argument("--ambient-gap", type=float, default=0.0)
+    ap.add_argument("--ambient-gap", type=float, default=None, help="default: the namelist's (0.5)")
     ap.add_argument("--direction", default="gradient", choices=["gradient", "radial"])
     a = ap.parse_args()
 
@@ -58,7 +58,9 @@ def main() -> None:
     from pysph_iad.step import Step, set_threads
 
     set_threads(a.threads)
-    snr = {"ejecta_particles": a.ejecta, "mass_ratio": a.mass_ratio, "ambient_gap": a.ambient_gap}
+    snr = {"ejecta_particles": a.ejecta, "mass_ratio": a.mass_ratio}
+    if a.ambient_gap is not None:
+        snr["ambient_gap"] = a.ambient_gap
     if a.relax_steps > 0:
         snr |= {"relax": "tangential", "relax_max_steps": a.relax_steps, "relax_tol": 1e-9}
     else:

@@ -9,7 +9,7 @@ its end, the forward-shock radius; then the block/global ratios. On the shared m
 CPU time and the update count are the steadier figures. Not part of the test suite.
 
     OMP_NUM_THREADS=2 .venv/bin/python benchmarks/snr_blocksteps.py [--t-end-yr 50]
-        [--ejecta 16000] [--threads 2] [--ambient-gap 0]
+        [--ejecta 16000] [--threads 2] [--ambient-gap G (default: the namelist's)]
 """
 from __future__ import annotations
 

@@ -9,7 +9,11 @@ div v against homologous 3/(t0 + t) for the run's gradient and for the standard 
 gradient, and the IAD matrix's condition number. Not part of the test suite.
 
     OMP_NUM_THREADS=2 .venv/bin/python benchmarks/snr_dt_diagnosis.py --ejecta 64000 [--top 4]
-        [--scheme iad0] [--relax-steps 0] [--nb-floor 0] [--set KEY=VALUE ...]
+        [--scheme iad0] [--relax-steps 0] [--nb-floor 0] [--set GROUP.KEY=VALUE ...]
+
+The shipped namelist has ``ambient_gap = 0.5``; ``--set snr.ambient_gap=0`` gives the set-up
+whose first step collapsed at the paper scale (the README's table), ``--set
+viscosity.direction=radial`` the sign-definite viscous heating.
 """
 from __future__ import annotations
 

@@ -184,7 +184,8 @@ def test_memory_check_refuses_a_paper_scale_remnant_beyond_memory(monkeypatch):
     from pysph_iad.errors import PysphError
     cfg = load_config(NML, {"snr": {"ejecta_particles": 257776, "mass_ratio": 4.7}})
     n = edges.particle_number(cfg)
-    assert abs(n - 1480858) < 0.002 * 1480858, n          # the set-up's, benchmarks/bench_snr_paper_scale.py
+    # the set-up's with the shipped ambient_gap 0.5 (benchmarks/bench_snr_paper_scale.py)
+    assert abs(n - 1480126) < 0.002 * 1480126, n
     monkeypatch.setattr(edges, "available_bytes", lambda: 2.0 ** 30)
     with pytest.raises(PysphError, match="1480"):
         edges.check_memory(cfg)
@@ -221,11 +222,12 @@ def snr_run(ejecta: int):
 
 
 def test_small_remnant_energy_and_forward_shock():
-    """Energy conserved to 1e-3 over the run (measured 5.2e-4; 3.3e-4 at twice the particles);
-    the forward shock at 200 yr (age 263 yr) within 10% of the Sedov-Taylor radius of the
-    ejecta's energy (measured 0.981; 0.947 at twice the particles: the coarse kernel, h ~ 0.9
-    pc, spreads the shock outward by about what the young remnant lags behind the law), and
-    within 5% of the run with twice the particles (measured 3.5%, inward)."""
+    """Energy conserved to 1e-3 over the run (measured 2.7e-4; 1.9e-4 at twice the particles;
+    5.2e-4 and 3.3e-4 with ambient_gap = 0); the forward shock at 200 yr (age 263 yr) within
+    10% of the Sedov-Taylor radius of the ejecta's energy (measured 1.005; 0.961 at twice the
+    particles: the coarse kernel, h ~ 0.9 pc, spreads the shock outward by about what the
+    young remnant lags behind the law), and within 5% of the run with twice the particles
+    (measured 4.4%, inward; 3.5% with ambient_gap = 0)."""
     cfg, out, res = snr_run(SMALL)
     rep = res.report
     assert rep is not None and rep["time_yr"] == pytest.approx(T_RUN_YR)

@@ -13,6 +13,8 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
 ``fields``                                    the driver: ``state.ensure_fields(fields)`` after
                                               set-up; restarts require them in the snapshot
 ``setup(cfg, outdir) -> ParticleState``       the driver, for a new run (not on ``--restart``)
+``particle_number(cfg) -> int | None``        the driver's memory pre-check, before set-up
+                                              (None: the ``particles`` / ``nside`` keys)
 ``terms(cfg) -> [Term]``                      ``Step.from_config``: force terms the scene adds
                                               to the step, after the configuration's (an
                                               external force: the merger's braking, the
