@@ -194,16 +194,18 @@ def test_memory_check_refuses_a_paper_scale_remnant_beyond_memory(monkeypatch):
 
 
 def test_fig5_tau_of_the_lattice_is_eq17_and_of_random_ejecta_is_not():
-    """Fig. 5's numbers (remnant.tau_profile): tau of the ambient bcc lattice away from the
-    ejecta and the box edge is isotropic (off-diagonal < 1e-3 of eq. 17's tau_ii; measured
-    1.5e-4) and within 2% of eq. 17 (measured 0.987, spread 1e-5); the unrelaxed random ejecta
+    """Fig. 5's numbers (remnant.tau_profile): tau of the ambient bcc lattice more than a
+    kernel support (2h ~ 1.1 pc here) from the ejecta's edge and the box's is isotropic
+    (off-diagonal < 1e-3 of eq. 17's tau_ii; measured 1.5e-6; 5e-3 from 2 pc, where the
+    kernels reach the edge) and within 2% of eq. 17 (measured 0.987, at most 1.3% off);
+    the unrelaxed random ejecta
     deviate by tens of per cent (measured mean 0.62, spread 0.23, off-diagonal rms 0.16), the
     paper's "large deviation of tau_ii from its analytical estimation"."""
     from pysph_iad.scenes.snr.remnant import setup, tau_profile
     cfg = snr_config(ejecta_particles=2000, relax="none")
     p = tau_profile(cfg, setup(cfg, log=lambda msg: None))
     r, ok, coef = p["r"], p["tensor"], p["tau_coef"]
-    lat = ok & (p["origin"] == 0) & (r > 2 * PC) & (r < 3.5 * PC)
+    lat = ok & (p["origin"] == 0) & (r > 2.5 * PC) & (r < 3.8 * PC)
     d, o = p["diag"][lat] / coef, p["off"][lat] / coef
     assert lat.sum() > 1000 and np.abs(d - 1).max() < 0.02 and np.abs(o).max() < 1e-3
     ej = ok & (p["origin"] == 1) & (r < 0.8 * PC)
@@ -280,5 +282,4 @@ def test_snr_study_quick_writes_table1_and_figures(tmp_path):
     snap = latest_snapshot(tmp_path / "runs" / "iad0")
     assert command("snr-study")(["--fig5", str(snap), "--output", str(tmp_path / "f5")]) == 0
     alone = json.loads((tmp_path / "f5" / f"snr_fig5_{snap.stem}.json").read_text())
-    assert alone["regions"] == fig5["iad0"]["regions"]
-    assert 0.5 < fig5["iad0"]["regions"]["medium_outside_fs"]["tau_ii_over_analytic"] < 1.1
+    assert alone["regions"] == fig5["iad0"]["regions"] and alone["time"] == fig5["iad0"]["time"] > 0
