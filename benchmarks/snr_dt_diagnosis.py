@@ -172,8 +172,12 @@ def main() -> None:
         top = np.argsort(-np.abs(run["du_p"] + run["du_v"]))[:6]
         for j in top:
             b = run["nb"][j]
+            rab = state.pos[i] - state.pos[b]
+            vab = state.vel[i] - state.vel[b]
+            cosang = float(rab @ vab / max(np.linalg.norm(rab) * np.linalg.norm(vab), 1e-300))
             print(f"    nb {b}: origin {state.origin[b]}, r_ab/h {run['r'][j] / state.h[i]:.3f}, "
-                  f"|v_ab| {np.linalg.norm(state.vel[i] - state.vel[b]) / 1e5:.0f} km/s, du_p "
+                  f"|v_ab| {np.linalg.norm(vab) / 1e5:.0f} km/s, angle(v_ab, r_ab) "
+                  f"{np.degrees(np.arccos(np.clip(cosang, -1, 1))):.1f} deg, du_p "
                   f"{run['du_p'][j]:.3e}, du_v {run['du_v'][j]:.3e}")
 
 
