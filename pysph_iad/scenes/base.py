@@ -13,6 +13,8 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
 ``fields``                                    the driver: ``state.ensure_fields(fields)`` after
                                               set-up; restarts require them in the snapshot
 ``setup(cfg, outdir) -> ParticleState``       the driver, for a new run (not on ``--restart``)
+``particle_number(cfg) -> int | None``        the driver's memory pre-check, before set-up
+                                              (None: the ``particles`` / ``nside`` keys)
 ``terms(cfg) -> [Term]``                      ``Step.from_config``: force terms the scene adds
                                               to the step, after the configuration's (an
                                               external force: the merger's braking, the
@@ -209,6 +211,12 @@ class Scene:
     def figures(self, cfg: "Config", state: "ParticleState", outdir: Path) -> list[Path]:
         """Scene-specific figures of a finished run (beside plot's generic ones)."""
         return []
+
+    def particle_number(self, cfg: "Config") -> int | None:
+        """The number of particles the set-up will make, told from the parameters without
+        building them (the driver's memory pre-check, pysph_iad.edges); None: the generic
+        ``particles`` / ``nside`` keys, or unknown. Keep it cheap (no set-up)."""
+        return None
 
     def pictures(self, cfg: "Config", state: "ParticleState", meta: Any) -> list[Picture]:
         """The kernel-rendered pictures of a snapshot (``meta``: its SnapshotMeta) that
