@@ -155,7 +155,7 @@ subroutine neighbour_lists(n, pos, h, maxnode, nnode, node_lo, node_hi, node_sta
   use sph_neighbours, only: build_lists
   implicit none
   integer, intent(in) :: n, maxnode, nnode, periodic(3), nl
-  integer, intent(in) :: mask(n)   ! 0: no list for this particle (nnb = 0)
+  integer, intent(in) :: mask(n)   ! 0: no list for this particle (nnb = 0); < 0: list kept
   real(8), intent(in) :: pos(3, n), h(n), node_lo(3, maxnode), node_hi(3, maxnode)
   real(8), intent(in) :: node_hmax(maxnode), boxsize(3), slack
   integer, intent(in) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)

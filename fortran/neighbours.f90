@@ -82,7 +82,8 @@ contains
   subroutine build_lists(n, pos, h, nnode, node_lo, node_hi, node_start, node_end, node_child, &
                          node_hmax, boxsize, periodic, slack, noff, nnb, nl, nlist, novf, mask)
     integer, intent(in) :: n, nnode, periodic(3), nl
-    ! mask(a) /= 0: build a's list; 0: nnb(a) = 0 (a particle not updated this step, block steps)
+    ! mask(a) > 0: build a's list; 0: nnb(a) = 0 (a particle not updated this step, block steps);
+    ! < 0: a's list is kept as it is (built by an earlier call into the same segments)
     integer, intent(in) :: mask(n)
     real(dp), intent(in) :: pos(3, n), h(n), node_lo(3, nnode), node_hi(3, nnode)
     real(dp), intent(in) :: node_hmax(nnode), boxsize(3), slack
@@ -111,7 +112,7 @@ contains
     py = pos(2, :)
     pz = pos(3, :)
     novf = 0
-    nmask = count(mask /= 0)
+    nmask = count(mask > 0)
     !$omp parallel if (nmask >= 2048) default(none) &
     !$omp private(cand, hit, a, b, b0, j, m, i, c, lf, ccap, ncand, cnt, capa, k, off, x, &
     !$omp         xs, dx, r2, ra2, reach, d, g, gap2, exact, any_active) &
@@ -125,7 +126,7 @@ contains
       lf = leaves(i)
       any_active = .false.
       do a = node_start(lf), node_end(lf)
-        if (mask(a) /= 0) any_active = .true.
+        if (mask(a) > 0) any_active = .true.
         if (mask(a) == 0) nnb(a) = 0
       end do
       if (.not. any_active) cycle
@@ -138,7 +139,7 @@ contains
         allocate (cand(ccap))
       end do
       do a = node_start(lf), node_end(lf)
-        if (mask(a) == 0) cycle
+        if (mask(a) <= 0) cycle
         x = [px(a), py(a), pz(a)]
         ra2 = r2s(a)
         off = noff(a)

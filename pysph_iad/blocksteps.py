@@ -17,13 +17,17 @@ One substep (:func:`block_substep`), from the block's tick T:
 3. the active particles (``tick1 == T'``) and, for the neighbours they read, every other
    particle are predicted to t(T'): v* = v + (t - t_mid) a, with t_mid the middle of the
    particle's own step (u likewise), as the global KDK predicts;
-4. one partial force evaluation (``Step.compute(partial=True)``): lists, h and rho, IAD
-   coefficients, rates and step limits for the active particles only; an inactive
-   neighbour is read with its h, rho, Omega and c_ij of its last evaluation and its
-   predicted v and u (Phantom's and GADGET's practice);
+4. one partial force evaluation (``Step.compute(partial=True)``): rates and step limits
+   for the active particles only; lists, h, rho, Omega and IAD coefficients for them and
+   for the *halo*, the inactive particles in their lists (``Step.halo``), so that a pair
+   reads its inactive member's geometry at the current positions, solved the same way as
+   the active one's; an inactive neighbour's v and u are its predicted ones. Without the
+   halo (an inactive neighbour read with the h, rho, Omega and c_ij of its last evaluation,
+   drifted, Phantom's and GADGET's practice) the IAD0 pairs lose their balance in time: the
+   32^3 Sedov gained 1.5e-3 of E0 by t = 0.1 (README "Time to solution");
 5. the active particles get their closing half kick with the new rates, and a new level:
    the smallest k with D/2^k <= dt_limit, where dt_limit is the criteria's limit capped at
-   4 times the smallest limit among the particle's neighbours (the limiter, gathered);
+   LIMITER (2) times the smallest limit among the particle's neighbours (the limiter, gathered);
    a level may go down at any tick, up only to a level whose step starts at T;
 6. the limiter, scattered: an inactive particle b next to an active particle a on a level
    more than two above its own (a step more than 4 times shorter) is *woken*: its step is
@@ -57,8 +61,12 @@ from pysph_iad.step import ForceReport, Step
 #: bins below the block length: steps down to D / 2^LEVELS
 LEVELS = 40
 TICKS = 1 << LEVELS
-#: the limiter: a particle's step at most this factor above its neighbours' (a power of 2)
-LIMITER = 4.0
+#: the limiter, gathered: a particle's step limit at most this factor above the smallest
+#: limit among its neighbours (a power of 2; 4 let the 32^3 Sedov drift to |dE|/E0 1.4e-3
+#: by t = 0.1, 2 keeps it at the global steps' 8.7e-4: README "Time to solution")
+LIMITER = 2.0
+#: the limiter, scattered: an inactive neighbour of an active particle more than this many
+#: levels above it (a step more than 4 times longer) is woken
 _LIMIT_LEVELS = 2
 
 

@@ -171,10 +171,13 @@ class NeighbourSearch:
         if self._nlist.size < need or self._nlist.size > 1.5 * need:
             self._nlist = np.zeros(int(need * 1.05) + 16, dtype=np.int32)
 
-    def lists(self, state: ParticleState, slack: float = 1.0, mask: np.ndarray | None = None) -> None:
+    def lists(self, state: ParticleState, slack: float = 1.0, mask: np.ndarray | None = None,
+              reserve: bool = False) -> None:
         """Symmetric lists r < 2 slack max(h_a, h_b) for the current h (slack 1: exact).
         ``mask`` (int32, per particle): only where it is non-zero (the active particles of
-        block steps); the others get no list (nnb 0) and keep their last count as capacity."""
+        block steps); the others get no list (nnb 0) and keep their last count as capacity.
+        ``reserve``: every particle gets its segment all the same, so that :meth:`extend`
+        can add lists later without moving these."""
         if mask is None:
             mask = np.ones(state.n, dtype=np.int32)
         _core.update_hmax(state.h, self.nnode, self.node_start, self.node_end,
@@ -183,7 +186,7 @@ class NeighbourSearch:
                 self.node_end, self.node_child, self.node_hmax, self.domain.boxsize, self.domain.periodic,
                 slack, self.noff, self.nnb)
         counts = self.walk_counts
-        self._set_capacity(np.where(mask != 0, counts, 0))
+        self._set_capacity(counts if reserve else np.where(mask != 0, counts, 0))
         novf = int(_core.neighbour_lists(*args, self._nlist, mask))
         if novf:
             # some particles gained neighbours beyond their segment: resize from the true counts
@@ -194,10 +197,37 @@ class NeighbourSearch:
         on = mask != 0
         self.walk_counts[on] = self.nnb[on]
 
+    def extend(self, state: ParticleState, slack: float, more: np.ndarray, mask: np.ndarray) -> None:
+        """Add the lists of the particles ``more`` (0-based) to those of ``mask`` (int32 per
+        particle, the particles listed by the last :meth:`lists` call, made with ``reserve``),
+        which are kept; ``mask`` becomes the union. Falls back to one :meth:`lists` call over
+        the union when a new list does not fit its reserved segment."""
+        walk = np.where(mask != 0, -1, 0).astype(np.int32)
+        walk[more] = 1
+        mask[more] = 1
+        args = (state.pos.T, state.h, self.nnode, self.node_lo, self.node_hi, self.node_start,
+                self.node_end, self.node_child, self.node_hmax, self.domain.boxsize, self.domain.periodic,
+                slack, self.noff, self.nnb)
+        if int(_core.neighbour_lists(*args, self._nlist, walk)):
+            self.lists(state, slack, mask)
+            return
+        self.walk_counts[more] = self.nnb[more]
+
     def filter(self, state: ParticleState) -> None:
         """Shrink the superset lists to the exact ones of the current h, in place."""
         _core.filter_lists(state.pos.T, state.h, self.domain.boxsize, self.domain.periodic,
                            self.noff, self.nnb, self._nlist)
+
+    def list_members(self, act: np.ndarray) -> np.ndarray:
+        """Per particle, 0 if it is in the list of one of the particles ``act`` (1-based
+        int32), else -1 (the halo of block steps' partial evaluations; one serial pass over
+        those lists, fortran list_limiter)."""
+        n = self.nnb.shape[0]
+        zeros = np.zeros(n)
+        need = np.empty(n, dtype=np.int32)
+        _core.list_limiter(self.noff, self.nnb, self._nlist, act, zeros,
+                           np.zeros(n, dtype=np.int32), 0, np.empty(n), need)
+        return need
 
     def neighbours(self, a: int) -> np.ndarray:
         """0-based indices of particle a's symmetric neighbours (for tests and tools)."""

@@ -185,6 +185,15 @@ class Step:
         #: the particles of this evaluation (1-based int32), None for all: block time steps
         #: (``partial`` evaluations) update only the active ones
         self.act: np.ndarray | None = None
+        #: partial evaluations: also solve h, rho, Omega and the IAD coefficients of the
+        #: inactive particles in the active ones' lists (the *halo*), so that the pairs the
+        #: active particles sum over read a neighbour's geometry at the current positions,
+        #: consistent with each other (no namelist key; False is the former drifted state,
+        #: for the measurements of README "Time to solution")
+        self.halo = True
+        #: the particles whose geometry the last partial evaluation solved (active + halo,
+        #: 1-based int32; None outside partial evaluations)
+        self.geo_act: np.ndarray | None = None
 
     @classmethod
     def from_config(cls, cfg) -> "Step":
@@ -257,7 +266,9 @@ class Step:
             state.iad_fallback[:] = 0
             return 0
         s, d = self.search, self.domain
-        act = self.act if self.act is not None else np.arange(1, state.n + 1, dtype=np.int32)
+        act = self.geo_act if self.act is not None and self.geo_act is not None else self.act
+        if act is None:
+            act = np.arange(1, state.n + 1, dtype=np.int32)
         return int(_core.iad_coefficients(
             d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
             d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
@@ -277,14 +288,25 @@ class Step:
             self._first_volumes(state, t)
         t0 = time.perf_counter()
         mask = None
+        geo_act = self.act
         if self.act is not None:
             mask = np.zeros(state.n, dtype=np.int32)
             mask[self.act - 1] = 1
-        s.lists(state, SLACK, mask)
+        if self.act is not None and self.halo:
+            # the halo: every particle in an active one's superset list (a superset of the
+            # exact lists the forces sum over) gets its list too, the active ones' kept
+            s.lists(state, SLACK, mask, reserve=True)
+            member = s.list_members(self.act) >= 0
+            member[self.act - 1] = False
+            s.extend(state, SLACK, np.flatnonzero(member), mask)
+            geo_act = (np.flatnonzero(mask) + 1).astype(np.int32)
+        else:
+            s.lists(state, SLACK, mask)
+        self.geo_act = geo_act
         t["lists"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         if self.volume is None:
-            nfail = s.density(state, use_lists=True, act=self.act)
+            nfail = s.density(state, use_lists=True, act=geo_act)
         else:
             nfail = self._generalised_density(state)
         # Omega divides the pressure force: near 0 for an isolated particle or a tiny group
@@ -387,7 +409,7 @@ class Step:
             state.vel_pred[:] = state.vel
             state.u_pred[:] = state.u
         t: dict[str, float] = {}
-        self.act = None
+        self.act = self.geo_act = None
         if partial:
             t0 = time.perf_counter()
             self.search.sort(state)           # the state in tree order before the active list
