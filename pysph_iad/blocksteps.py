@@ -150,7 +150,8 @@ def level_for(dt_limit: np.ndarray, length: float) -> np.ndarray:
 
 
 def _pairs(step: Step, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(a, b) 0-based for every entry of the current lists (the active particles' lists)."""
+    """(a, b) 0-based for every entry of the current lists (after a partial evaluation: the
+    active particles' and the halo's lists)."""
     s = step.search
     nnb = s.nnb[:n].astype(np.int64)
     total = int(nnb.sum())

@@ -28,23 +28,31 @@ def _cfg(nside: int, individual: bool, extra: str = ""):
 
 @cache
 def sedov16(individual: bool):
+    """(cfg, result, max |dE|/E0 over every row of diagnostics.csv, dE/E0 at the block ends
+    t = 0.05 and 0.1, where every particle is synchronised)."""
     cfg = _cfg(16, individual)
     out = Path(tempfile.mkdtemp(prefix=f"blocks16_{individual}_"))
     res = run(cfg, output_dir=out, quiet=True, threads=2)
-    e = read_diagnostics(out / "diagnostics.csv")["e_tot"]
-    return cfg, res, float(np.max(np.abs(e - e[0])) / abs(e[0]))
+    d = read_diagnostics(out / "diagnostics.csv")
+    de = (d["e_tot"] - d["e_tot"][0]) / abs(d["e_tot"][0])
+    synced = [float(de[np.argmin(np.abs(d["time"] - t))]) for t in (0.05, 0.1)]
+    return cfg, res, float(np.max(np.abs(de))), synced
 
 
 def test_individual_steps_conserve_energy_and_match_global_accuracy() -> None:
-    """The issue's target is |dE|/E0 < 1e-3. Measured: 1.6e-3 at 16^3 (courant 0.2) and 1.7e-3
-    at 32^3 (shipped 0.18) with block steps, against 8.6e-4 at 32^3 with global steps; the energy
-    error of the block steps falls with the Courant factor (2.95e-3 at 0.3, 1.0e-3 at 0.15 at
-    16^3), so it is the integration error of each particle on its own limit (global steps run
-    most particles far below theirs), plus the pair work an inactive neighbour sees late. The
-    bound here is the level reached today (2.5e-3), a regression bound, not the target."""
-    cfg, res, drift = sedov16(True)
-    _, res_g, drift_g = sedov16(False)
-    assert drift < 2.5e-3, drift
+    """The issue's target is |dE|/E0 < 1e-3. With the halo and the limiter at factor 2,
+    measured at 16^3 (courant 0.18, per-pair signal velocity): dE/E0 at the block ends -7.9e-4
+    (t = 0.05) and -8.8e-4 (t = 0.1) against the global steps' -7.3e-4 and -7.8e-4 (before
+    the halo: +1.05e-3 and +1.33e-3); over every substep the largest |dE|/E0 is 1.21e-3, at
+    t = 0.0164, where the 8 hot central particles are half-way through a step and their
+    predicted u (the rate of the step's start) lags the quickly falling cooling rate: it is
+    back to -8.1e-4 one substep later. At 32^3: 9.3e-4 over the run, -8.7e-4 at t = 0.1."""
+    cfg, res, drift, synced = sedov16(True)
+    _, res_g, drift_g, synced_g = sedov16(False)
+    for e, e_g in zip(synced, synced_g):
+        assert abs(e) < 1e-3, synced
+        assert abs(e - e_g) < 2e-4, (synced, synced_g)
+    assert drift < 1.5e-3, drift          # the mid-step prediction above, a regression bound
     l1, l1_g = measure(cfg, res.state)["l1_density"], measure(cfg, res_g.state)["l1_density"]
     # margin 0.01 (about 10% of L1 at 16^3): the spread of L1 between global-step runs whose
     # Courant factors differ by 0.1 is a few 1e-3 at this size
@@ -70,8 +78,57 @@ def test_limiter_wakes_the_neighbours_of_an_arriving_shock() -> None:
         state, _, _, nact = blocksteps.block_substep(state, r.step, block)
         woken += block.woken
         a, b = blocksteps._pairs(r.step, state.n)
-        assert np.all(state.level[b] >= state.level[a] - 2)
+        on = state.active[a] != 0          # the active particles' lists (the halo has its own)
+        assert np.all(state.level[b[on]] >= state.level[a[on]] - 2)
     assert woken > 0
+
+
+def test_halo_gives_the_active_particles_the_rates_of_a_full_evaluation() -> None:
+    """The partial evaluation solves h, rho and Omega of the inactive particles in the active
+    ones' lists (the halo) exactly as a full evaluation of the same state does (bit for bit),
+    and their IAD coefficients up to the drifted densities of the second ring; so the active
+    particles' rates are those of the full evaluation to rounding. Measured here: 3e-14 of
+    max |a| at most; without the halo (the last evaluation's geometry, drifted) up to 2e-3."""
+    cfg = _cfg(12, True)
+    r = Run(cfg, Path(tempfile.mkdtemp(prefix="blocks_halo_")), quiet=True)
+    step = r.step
+    state = r.scene.setup(cfg, r.outdir)
+    state.ensure_fields(blocksteps.BLOCK_FIELDS)
+    step.compute(state)
+    blocksteps.initialise(state, step)
+    block = blocksteps.start_block(state, 0.0, 0.05)
+    compute = step.compute
+    before = {}
+
+    def keep(st, predicted=False, partial=False):
+        if partial:
+            before["state"] = st.copy()
+        return compute(st, predicted=predicted, partial=partial)
+
+    halos = 0
+    for _ in range(8):
+        step.compute = keep
+        state, _, _, _ = blocksteps.block_substep(state, step, block)
+        step.compute = compute
+        act = np.flatnonzero(state.active)
+        a, b = blocksteps._pairs(step, state.n)
+        read = np.unique(b[state.active[a] != 0])
+        halo = np.setdiff1d(read, act)
+        assert np.isin(read, step.geo_act - 1).all()       # every neighbour read was solved
+        halos += halo.size
+        full = before["state"]
+        compute(full, predicted=True)                       # the same state, every particle
+        order = np.argsort(full.ids)
+        at = lambda idx: order[np.searchsorted(full.ids[order], state.ids[idx])]  # noqa: E731
+        for name in ("h", "rho", "omega"):
+            assert np.array_equal(getattr(state, name)[halo], getattr(full, name)[at(halo)]), name
+        c_full = full.cij[at(halo)]
+        assert np.max(np.abs(state.cij[halo] - c_full)) < 1e-6 * np.max(np.abs(c_full))
+        acc = full.acc[at(act)]
+        assert np.max(np.abs(state.acc[act] - acc)) < 1e-10 * np.max(np.abs(acc))
+        dudt = full.dudt[at(act)]
+        assert np.max(np.abs(state.dudt[act] - dudt)) < 1e-10 * np.max(np.abs(dudt))
+    assert halos > 0
 
 
 def test_restart_mid_block_is_bit_exact(tmp_path: Path) -> None:
@@ -101,7 +158,7 @@ def test_a_global_step_snapshot_restarts_on_block_steps(tmp_path: Path) -> None:
     assert rest.state.time > glob.state.time and rest.state.has("tick1")
     assert (rest.state.level >= 0).all() and len(np.unique(rest.state.level)) > 1
     e = read_diagnostics(tmp_path / "g" / "diagnostics.csv")["e_tot"]
-    assert np.max(np.abs(e - e[0])) / abs(e[0]) < 2.5e-3     # the block steps' bound above
+    assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1.5e-3     # the block steps' bound above
     assert blocksteps.has_bin_state(rest.snapshots[-1])
 
 
