@@ -1,0 +1,59 @@
+"""The Courant audit on the 2D Noh shock: the shipped ``inputs/noh2d.nml`` on global steps
+with ``&timestep signal`` and ``courant`` replaced, one run after the other.
+
+    .venv/bin/python benchmarks/courant_audit.py [--runs particle:0.2 pair:0.2 pair:0.4 ...]
+        [--threads 2] [--nside 100]
+
+Prints per run: steps, the L1 error of the post-shock density (and of its plateau), the
+plateau density (exact 16), the shock-radius error, the central wall-heating dip and max
+|dE|/E0 over the run (README "Time to solution" states the values measured here).
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pysph_iad.driver import run
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.loader import config_from_text
+from pysph_iad.scenes.noh.model import measure
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def noh(signal: str, courant: float, threads: int, nside: int) -> dict[str, float]:
+    text = (ROOT / "inputs/noh2d.nml").read_text()
+    text = text.replace("  courant = 0.2", f"  courant = {courant}\n  signal = '{signal}'")
+    text = text.replace("  nside = 100", f"  nside = {nside}")
+    text = text.replace("  dt_snap = 0.1", "  dt_snap = 0.1\n  plots = .false.")
+    cfg = config_from_text(text, f"<noh2d {signal} {courant}>")
+    out = Path(tempfile.mkdtemp(prefix=f"courant_{signal}_{courant}_"))
+    c0 = time.process_time()
+    res = run(cfg, output_dir=out, quiet=True, threads=threads)
+    e = read_diagnostics(out / "diagnostics.csv")["e_tot"]
+    m = measure(cfg, res.state)
+    return {"steps": res.steps, "dE": float(np.max(np.abs(e - e[0])) / abs(e[0])),
+            "cpu": time.process_time() - c0, **m}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", nargs="+", default=["particle:0.2", "pair:0.2", "pair:0.3", "pair:0.4",
+                                                  "pair:0.5", "pair:0.6", "pair:0.7"])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--nside", type=int, default=100)
+    args = ap.parse_args()
+    for spec in args.runs:
+        signal, courant = spec.split(":")
+        r = noh(signal, float(courant), args.threads, args.nside)
+        print(f"noh2d {signal:8s} courant {float(courant):.2f}: steps {r['steps']:5d}  L1 {r['l1_post']:.4f} "
+              f"(plateau {r['l1_plateau']:.4f}, rho {r['rho_plateau']:.2f})  R_s err {r['shock_radius_error']:+.4f}  "
+              f"dip {r['centre_dip']:.3f}  |dE|/E0 {r['dE']:.2e}  cpu {r['cpu']:.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
