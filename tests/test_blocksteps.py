@@ -46,7 +46,8 @@ def test_individual_steps_conserve_energy_and_match_global_accuracy() -> None:
     the halo: +1.05e-3 and +1.33e-3); over every substep the largest |dE|/E0 is 1.21e-3, at
     t = 0.0164, where the 8 hot central particles are half-way through a step and their
     predicted u (the rate of the step's start) lags the quickly falling cooling rate: it is
-    back to -8.1e-4 one substep later. At 32^3: 9.3e-4 over the run, -8.7e-4 at t = 0.1."""
+    back to -8.1e-4 one substep later. At 32^3: 9.3e-4 over the run, -8.7e-4 at t = 0.1; at
+    64^3 (not a default test) 1.95e-3, a late drift from t ~ 0.01 not resolved yet."""
     cfg, res, drift, synced = sedov16(True)
     _, res_g, drift_g, synced_g = sedov16(False)
     for e, e_g in zip(synced, synced_g):
