@@ -74,7 +74,7 @@ class VolumeElements:
     atwood_max: float = 0.2
 
     def __post_init__(self) -> None:
-        if self.estimator not in ("mass", "volume_power"):
+        if self.estimator not in ("mass", "volume_power", "sph_volume_power"):
             raise ValueError(f"unknown volume estimator {self.estimator!r}")
         if self.weights not in ("atwood", "crossed", "uncrossed"):
             raise ValueError(f"unknown volume weights {self.weights!r}")
@@ -104,7 +104,9 @@ class VolumeElements:
         return self.estimator == "volume_power"
 
     def estimator_of(self, state: ParticleState) -> np.ndarray:
-        """X of this evaluation: the masses, or the last volumes to the power p."""
+        """X of this evaluation: the masses, or the last volumes to the power p (with
+        ``sph_volume_power`` the caller has put this evaluation's standard volumes m/rho_sph
+        in ``state.volume`` first)."""
         if self.estimator == "mass":
             return state.mass.copy()
         if self.exponent == 1.0:
@@ -324,6 +326,16 @@ class Step:
         """The density and h solve with generalised volumes: the Fortran solve with X in place
         of the masses gives k = sum X W, Omega of k and h = eta (X/k)^(1/d); then rho = m k/X
         and the volumes V = X/k the next evaluation's estimator reads."""
+        if self.volume.estimator == "sph_volume_power":
+            # the standard solve at these positions first (from the h the lists were built
+            # with), X from its volumes; the generalised solve then starts again from that h,
+            # so the lists' slack check (hratio_max) is its own
+            h0 = state.h.copy()
+            nfail = self.search.density(state, use_lists=True)
+            if nfail:
+                return nfail
+            state.volume[:] = state.mass / state.rho
+            state.h[:] = h0
         xv = self.volume.estimator_of(state)
         nfail = self.search.density(state, use_lists=True, weights=xv)
         k = state.rho

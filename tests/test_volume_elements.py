@@ -144,6 +144,48 @@ def test_first_evaluation_starts_from_a_standard_pass() -> None:
     assert np.array_equal(step.xv, np.array([v1[i] for i in state.ids.tolist()]) ** p)
 
 
+def test_sph_volume_estimator_has_no_memory() -> None:
+    """``sph_volume_power``: X = (m/rho_std)^p with the standard summation density of the
+    same positions (solved first), so an evaluation does not depend on the last one's
+    volumes: evaluating the same positions again gives the same X and rho but for the h
+    solve's tolerance (its Newton iteration starts from the last h; measured 2e-6), where
+    with ``volume_power`` X follows the first evaluation's volumes (measured: rho moves by
+    ~1e-2 on this jittered lattice)."""
+    p = 0.7
+
+    def twice(**keys):
+        state = lattice_state(3, 10, jitter=0.3, seed=51, vel_scale=0.5)
+        step = gen_solver(3, "iad0", volume_exponent=p, **keys)
+        step.compute(state)
+        first = dict(zip(state.ids.tolist(), zip(step.xv.tolist(), state.rho.tolist())))
+        step.compute(state)
+        x0 = np.array([first[i][0] for i in state.ids.tolist()])
+        rho0 = np.array([first[i][1] for i in state.ids.tolist()])
+        return step, state, np.abs(step.xv / x0 - 1).max(), np.abs(state.rho / rho0 - 1).max()
+
+    step, state, dx, drho = twice(volume_estimator="sph_volume_power")
+    ref = lattice_state(3, 10, jitter=0.3, seed=51)
+    solver(3, "iad0").compute(ref)
+    std = dict(zip(ref.ids.tolist(), (ref.mass / ref.rho).tolist()))
+    assert np.allclose(step.xv, np.array([std[i] for i in state.ids.tolist()]) ** p, rtol=1e-4)
+    assert dx < 1e-4 and drho < 1e-4
+    _, _, dx_prev, drho_prev = twice()
+    assert dx_prev > 1e-3 and drho_prev > 1e-3
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_sph_volume_estimator_conserves(scheme) -> None:
+    """The force evaluation with X from this evaluation's standard volumes conserves linear
+    momentum and the energy rate to round-off (a density contrast of 1e4: every weight regime)."""
+    state = clustered_state(3000, seed=23)
+    s = gen_solver(3, scheme, periodic=False, nb=60, volume_estimator="sph_volume_power")
+    evaluate(state, s, 1)
+    assert np.all(state.volume > 0) and np.all(np.isfinite(state.acc))
+    dp, _, de = rates(state)
+    assert dp < 1e-13
+    assert de < 1e-13
+
+
 def test_generalised_force_evaluation_is_independent_of_thread_count() -> None:
     res = []
     for nthreads in (1, 2):
