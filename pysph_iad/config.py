@@ -92,15 +92,19 @@ class SphConfig:
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
         "k_a = sum_b X_b W_ab(h_a), rho_a = m_a/V_a: Cabezon et al. 2017, SPHYNX), used in the "
         "density and h, the IAD tensor and the momentum and energy equations of every scheme.")
-    volume_estimator: str = param("volume_power", choices=("mass", "volume_power", "sph_volume_power"),
+    volume_estimator: str = param("volume_power", choices=("mass", "volume_power", "sph_volume_power",
+                                                           "initial_volume_power"),
         doc="Estimator X of the 'generalised' volumes: 'mass' (X = m: standard SPH), "
         "'volume_power' (X = (m/rho)^p with the previous evaluation's rho; the first evaluation "
-        "takes rho from a standard density pass) or 'sph_volume_power' (X = (m/rho_sph)^p with "
+        "takes rho from a standard density pass), 'sph_volume_power' (X = (m/rho_sph)^p with "
         "rho_sph the standard summation density at this evaluation's positions, solved first: "
-        "no memory of the last step, as SPH-EXA's m/rho0; one more density solve).")
+        "no memory of the last step, as SPH-EXA's m/rho0; one more density solve) or "
+        "'initial_volume_power' (X = (m/rho_std)^p of the particle's first evaluation, then "
+        "constant like its mass: the equations are those of a fixed Lagrangian, so with crossed "
+        "weights and kernel gradients the entropy is conserved).")
     volume_exponent: float = param(0.7, min=0, max=1,
-        doc="Exponent p of volume_estimator = 'volume_power' or 'sph_volume_power' (0: X = 1; "
-        "1: X = the last volume, or the standard one).")
+        doc="Exponent p of volume_estimator = 'volume_power', 'sph_volume_power' or "
+        "'initial_volume_power' (0: X = 1; 1: X = the last volume, or the standard one).")
     volume_weights: str = param("atwood", choices=("atwood", "crossed", "uncrossed"),
         doc="Pair weights of the pressure terms with 'generalised' volumes: 'crossed' X_a X_b (the "
         "Lagrangian form), 'uncrossed' X_a^2 / X_b^2, or 'atwood': uncrossed where the pair's "

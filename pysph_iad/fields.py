@@ -197,6 +197,9 @@ VOLUME_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
           dims=(3, 0, 0, 0, 0),
           doc="volume element V = m/rho of the last evaluation (generalised volumes only; the "
           "next evaluation's estimator X = V^p)"),
+    Field("volume_x", np.float64, _S, "restart", "VolumeEstimators", "length^(3p)", kept=True,
+          doc="estimator X of volume_estimator = 'initial_volume_power' (generalised volumes): "
+          "(m/rho_std)^p of the particle's first evaluation, then a per-particle constant"),
 ))
 #: The block (individual) time steps' bookkeeping (``&timestep individual``): a run carries
 #: them only then. A particle's current step runs from tick ``tick0`` to ``tick1`` of the

@@ -74,7 +74,7 @@ class VolumeElements:
     atwood_max: float = 0.2
 
     def __post_init__(self) -> None:
-        if self.estimator not in ("mass", "volume_power", "sph_volume_power"):
+        if self.estimator not in ("mass", "volume_power", "sph_volume_power", "initial_volume_power"):
             raise ValueError(f"unknown volume estimator {self.estimator!r}")
         if self.weights not in ("atwood", "crossed", "uncrossed"):
             raise ValueError(f"unknown volume weights {self.weights!r}")
@@ -101,7 +101,12 @@ class VolumeElements:
 
     @property
     def needs_previous(self) -> bool:
-        return self.estimator == "volume_power"
+        return self.estimator in ("volume_power", "initial_volume_power")
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The per-particle fields the volumes carry (and a restart needs)."""
+        return ("volume", "volume_x") if self.estimator == "initial_volume_power" else ("volume",)
 
     def estimator_of(self, state: ParticleState) -> np.ndarray:
         """X of this evaluation: the masses, or the last volumes to the power p (with
@@ -109,6 +114,11 @@ class VolumeElements:
         in ``state.volume`` first)."""
         if self.estimator == "mass":
             return state.mass.copy()
+        if self.estimator == "initial_volume_power":
+            new = ~(state.volume_x > 0.0)       # a particle's first evaluation: X is set once
+            if new.any():
+                state.volume_x[new] = state.volume[new] ** self.exponent
+            return state.volume_x.copy()
         if self.exponent == 1.0:
             return state.volume.copy()
         return state.volume ** self.exponent
@@ -233,7 +243,7 @@ class Step:
         """Fields beyond the base set that the terms and the EOS need."""
         return tuple(dict.fromkeys([*(f for term in self.terms for f in term.fields),
                                     *self.eos.fields,
-                                    *(("volume",) if self.volume is not None else ())]))
+                                    *(self.volume.fields if self.volume is not None else ())]))
 
     @property
     def moves_particles(self) -> bool:

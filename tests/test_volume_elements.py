@@ -173,17 +173,71 @@ def test_sph_volume_estimator_has_no_memory() -> None:
     assert dx_prev > 1e-3 and drho_prev > 1e-3
 
 
+@pytest.mark.parametrize("estimator", ["sph_volume_power", "initial_volume_power"])
 @pytest.mark.parametrize("scheme", SCHEMES)
-def test_sph_volume_estimator_conserves(scheme) -> None:
-    """The force evaluation with X from this evaluation's standard volumes conserves linear
-    momentum and the energy rate to round-off (a density contrast of 1e4: every weight regime)."""
+def test_other_estimators_conserve(scheme, estimator) -> None:
+    """The force evaluation with X from this evaluation's standard volumes, or with X fixed
+    at the first evaluation's, conserves linear momentum and the energy rate to round-off (a
+    density contrast of 1e4: every weight regime)."""
     state = clustered_state(3000, seed=23)
-    s = gen_solver(3, scheme, periodic=False, nb=60, volume_estimator="sph_volume_power")
+    s = gen_solver(3, scheme, periodic=False, nb=60, volume_estimator=estimator)
     evaluate(state, s, 1)
     assert np.all(state.volume > 0) and np.all(np.isfinite(state.acc))
     dp, _, de = rates(state)
     assert dp < 1e-13
     assert de < 1e-13
+
+
+def test_initial_estimator_is_a_particle_constant() -> None:
+    """``initial_volume_power``: X = (m/rho_std)^p of the first evaluation (the standard pass
+    a new state starts with), then carried by the particle (field ``volume_x``) unchanged
+    while it moves; the volumes V = X/k still follow the positions."""
+    p = 0.7
+    state = lattice_state(3, 10, jitter=0.3, seed=52, vel_scale=0.5)
+    ref = state.copy()
+    solver(3, "iad0").compute(ref)
+    step = gen_solver(3, "iad0", volume_exponent=p, volume_estimator="initial_volume_power")
+    step.compute(state)
+    std = dict(zip(ref.ids.tolist(), (ref.mass / ref.rho).tolist()))
+    assert np.allclose(state.volume_x, np.array([std[i] for i in state.ids.tolist()]) ** p, rtol=1e-12)
+    x0 = dict(zip(state.ids.tolist(), state.volume_x.tolist()))
+    v0 = dict(zip(state.ids.tolist(), state.volume.tolist()))
+    state.pos[:] += 0.02 * state.vel
+    step.compute(state)
+    assert np.array_equal(state.volume_x, np.array([x0[i] for i in state.ids.tolist()]))
+    assert np.array_equal(step.xv, state.volume_x)
+    assert not np.allclose(state.volume, np.array([v0[i] for i in state.ids.tolist()]), rtol=1e-6)
+
+
+def _entropy_change(sph: dict, steps: int = 20) -> float:
+    """max |d ln(P/rho^gamma)| of 20 steps of a jittered periodic lattice in motion, no
+    viscosity, std gradients, a short step (courant 0.05: the leapfrog's part small)."""
+    from pysph_iad.integrator import kdk_step
+    st = lattice_state(3, 10, jitter=0.3, seed=8, vel_scale=0.05)
+    st.u[:] = 1.0
+    step = solver(3, "std", sph=sph, viscosity={"alpha": 0.0, "beta": 0.0}, timestep={"courant": 0.05})
+    rep = step.compute(st)
+    gam = step.eos.gamma
+    a0 = dict(zip(st.ids.tolist(), np.log(st.pressure / st.rho ** gam).tolist()))
+    for _ in range(steps):
+        st, rep = kdk_step(st, step, rep.dt)
+    a = np.log(st.pressure / st.rho ** gam)
+    return float(np.abs(a - np.array([a0[i] for i in st.ids.tolist()])).max())
+
+
+def test_initial_estimator_with_crossed_weights_is_adiabatic() -> None:
+    """With X a particle constant, crossed weights and kernel gradients the generalised
+    equations are those of a fixed Lagrangian: every particle keeps its entropy to the
+    leapfrog's level, as standard SPH does (measured max |d ln A| 1.19e-3 against 1.18e-3),
+    where an estimator that follows the volumes changes it at fixed u (measured 0.10 with
+    ``volume_power`` and ``sph_volume_power``): the entropy noise that sorts the n = 5/2 star
+    (README, generalised volume elements)."""
+    gen = {"volume": "generalised", "volume_weights": "crossed"}
+    standard = _entropy_change({})
+    initial = _entropy_change({**gen, "volume_estimator": "initial_volume_power"})
+    following = _entropy_change(gen)
+    assert initial < 1.2 * standard
+    assert following > 20 * initial
 
 
 def test_generalised_force_evaluation_is_independent_of_thread_count() -> None:
@@ -214,8 +268,10 @@ NML = """&run scene='sedov' t_end=0.1 /
 """
 
 
-def test_restart_is_bit_exact_with_generalised_volumes(tmp_path) -> None:
-    cfg = config_from_text(NML.format(scheme="iad0"))
+@pytest.mark.parametrize("estimator", ["volume_power", "initial_volume_power"])
+def test_restart_is_bit_exact_with_generalised_volumes(tmp_path, estimator) -> None:
+    cfg = config_from_text(NML.format(scheme="iad0").replace(
+        "volume='generalised'", f"volume='generalised' volume_estimator='{estimator}'"))
     full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
     rdir = tmp_path / "restarted"
     shutil.copytree(tmp_path / "full", rdir)
@@ -225,6 +281,9 @@ def test_restart_is_bit_exact_with_generalised_volumes(tmp_path) -> None:
     res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True, max_steps=K - start.step)
     assert_same_state(full.state, res.state)
     assert np.array_equal(full.state.volume, res.state.volume)
+    if estimator == "initial_volume_power":
+        assert np.all(start.volume_x > 0)
+        assert np.array_equal(full.state.volume_x, res.state.volume_x)
     assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")
 
 
