@@ -194,3 +194,10 @@ def test_the_star_file_name_takes_the_scheme_and_the_particle_number(tmp_path) -
     cfg = merger_config(tmp_path / "s_{scheme}_{particles}.hdf5", sph={"scheme": "std"})
     assert star_file(cfg) == str(tmp_path / f"s_std_{N}.hdf5")
     assert shipped_namelist("wd_merger.nml").read_text().count("{scheme}_{particles}") == 1
+
+
+def test_the_memory_precheck_counts_both_stars() -> None:
+    # ``particles`` is per star: the driver's pre-check must size the whole binary
+    from pysph_iad.edges import particle_number
+    cfg = load_config(shipped_namelist("wd_merger.nml"), {"wd_merger": {"particles": 1234}})
+    assert particle_number(cfg) == 2468

@@ -96,6 +96,10 @@ class WdMergerScene(ModuleScene):
     metrics = (Metric("separation_rs", "d12/R_s", "{:.3f}", legend="d12/R_s {:.3f}"),
                Metric("mixing", "mixing", "{:.3f}"), Metric("rigid_mass", "rigid below (Msun)", "{:.2f}"))
 
+    def particle_number(self, cfg):
+        """Both stars (``particles`` is per star): the driver's memory pre-check."""
+        return 2 * int(cfg.scene.particles)
+
     def terms(self, cfg):
         """The braking force of eq. 23 (none with braking_k0 = 0)."""
         if cfg.scene.braking_k0 <= 0:
