@@ -171,6 +171,12 @@ class NeighbourSearch:
         if self._nlist.size < need or self._nlist.size > 1.5 * need:
             self._nlist = np.zeros(int(need * 1.05) + 16, dtype=np.int32)
 
+    def _walk_args(self, state: ParticleState, slack: float) -> tuple:
+        """The arguments of fortran neighbour_lists before the list and the mask."""
+        return (state.pos.T, state.h, self.nnode, self.node_lo, self.node_hi, self.node_start,
+                self.node_end, self.node_child, self.node_hmax, self.domain.boxsize,
+                self.domain.periodic, slack, self.noff, self.nnb)
+
     def lists(self, state: ParticleState, slack: float = 1.0, mask: np.ndarray | None = None,
               reserve: bool = False) -> None:
         """Symmetric lists r < 2 slack max(h_a, h_b) for the current h (slack 1: exact).
@@ -182,9 +188,7 @@ class NeighbourSearch:
             mask = np.ones(state.n, dtype=np.int32)
         _core.update_hmax(state.h, self.nnode, self.node_start, self.node_end,
                           self.node_child, self.node_hmax)
-        args = (state.pos.T, state.h, self.nnode, self.node_lo, self.node_hi, self.node_start,
-                self.node_end, self.node_child, self.node_hmax, self.domain.boxsize, self.domain.periodic,
-                slack, self.noff, self.nnb)
+        args = self._walk_args(state, slack)
         counts = self.walk_counts
         self._set_capacity(counts if reserve else np.where(mask != 0, counts, 0))
         novf = int(_core.neighbour_lists(*args, self._nlist, mask))
@@ -205,10 +209,7 @@ class NeighbourSearch:
         walk = np.where(mask != 0, -1, 0).astype(np.int32)
         walk[more] = 1
         mask[more] = 1
-        args = (state.pos.T, state.h, self.nnode, self.node_lo, self.node_hi, self.node_start,
-                self.node_end, self.node_child, self.node_hmax, self.domain.boxsize, self.domain.periodic,
-                slack, self.noff, self.nnb)
-        if int(_core.neighbour_lists(*args, self._nlist, walk)):
+        if int(_core.neighbour_lists(*self._walk_args(state, slack), self._nlist, walk)):
             self.lists(state, slack, mask)
             return
         self.walk_counts[more] = self.nnb[more]

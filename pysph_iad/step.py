@@ -278,7 +278,7 @@ class Step:
             state.iad_fallback[:] = 0
             return 0
         s, d = self.search, self.domain
-        act = self.geo_act if self.act is not None and self.geo_act is not None else self.act
+        act = self.geo_act          # a partial evaluation's active particles and halo
         if act is None:
             act = np.arange(1, state.n + 1, dtype=np.int32)
         return int(_core.iad_coefficients(
@@ -295,7 +295,6 @@ class Step:
             t0 = time.perf_counter()
             s.sort(state)
             t["tree"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
         if self.volume is not None and self.volume.needs_previous:
             self._first_volumes(state, t)
         t0 = time.perf_counter()

@@ -182,11 +182,12 @@ def setup(cfg: Config, outdir: Path | None = None, log=print) -> ParticleState:
     lo, hi = np.array(cfg.domain.box_lo, dtype=float), np.array(cfg.domain.box_hi, dtype=float)
     amb, nc = bcc_lattice(lo, hi, cell)
     m_am = p.rho_ambient * float(np.prod(hi - lo)) / (2.0 * float(np.prod(nc)))
-    gap = p.ambient_gap * (m_am / p.rho_ambient) ** (1.0 / 3.0)
+    spacing = (m_am / p.rho_ambient) ** (1.0 / 3.0)
+    gap = p.ambient_gap * spacing
     amb = amb[np.linalg.norm(amb - c, axis=1) >= p.r_ej * PC + gap]
     n_ej, n_am = ej.n, amb.shape[0]
     eta = eta_from_nb(cfg.sph.nb, 3)
-    h_am = np.full(n_am, eta * (m_am / p.rho_ambient) ** (1.0 / 3.0))
+    h_am = np.full(n_am, eta * spacing)
     state = ParticleState(
         pos=np.concatenate([x + c, amb]),
         vel=np.concatenate([v_ej, np.zeros((n_am, 3))]),
@@ -196,7 +197,6 @@ def setup(cfg: Config, outdir: Path | None = None, log=print) -> ParticleState:
         h=np.concatenate([ej.h, h_am]), ids=np.arange(1, n_ej + n_am + 1, dtype=np.int64),
         extra_fields=("origin",))
     state.origin[:n_ej] = 1
-    spacing = (m_am / p.rho_ambient) ** (1.0 / 3.0)
     near = _interface_gap(x + c, amb, c, p.r_ej * PC, gap + 2.0 * spacing) / spacing
     log(f"snr: the nearest ejecta-ambient pair is {near:.3f} ambient spacings apart "
         f"(ambient_gap {p.ambient_gap:g})")
