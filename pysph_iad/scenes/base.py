@@ -282,6 +282,21 @@ class ModuleScene(Scene):
         return fn(cfg) if fn is not None else []
 
 
+def self_gravitating_problems(cfg: "Config", scene: str, body: str) -> list[Problem]:
+    """The checks of a scene of self-gravitating bodies (a star, a binary): 3D, an open box
+    and self-gravity on; ``body`` names what needs them in the messages ("a star")."""
+    out: list[Problem] = []
+    if cfg.domain.ndim != 3:
+        out.append(("domain", "ndim", f"the {scene} scene is 3D: set ndim = 3"))
+    if any(cfg.domain.periodic):
+        out.append(("domain", "periodic", f"{body} needs an open box: set "
+                    "periodic = .false., .false., .false."))
+    if not cfg.gravity.enabled:
+        out.append(("gravity", "enabled", f"{body} is held together by self-gravity: "
+                    "set enabled = .true."))
+    return out
+
+
 def lazy_attributes(package: str, implementation: str) -> Callable[[str], Any]:
     """A module ``__getattr__`` for a scene package: its implementation's names (``setup``,
     ``measure``, ...) reachable from the package, the module imported on first use."""

@@ -7,7 +7,8 @@ when a method runs. Its functions are reachable here too (``pysph_iad.scenes.pol
 """
 from __future__ import annotations
 
-from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register_scene
+from pysph_iad.scenes.base import (Metric, ModuleScene, lazy_attributes, register_scene,
+                                   self_gravitating_problems)
 from pysph_iad.scenes.polytrope.params import PolytropeParams
 
 
@@ -25,15 +26,7 @@ class PolytropeScene(ModuleScene):
     def cross_check(self, cfg):
         """The other groups a star needs: 3D, an open box, self-gravity, and with a
         polytropic EOS the star's own K (the Lane-Emden model: scipy, no set-up)."""
-        out = []
-        if cfg.domain.ndim != 3:
-            out.append(("domain", "ndim", "the polytrope scene is 3D: set ndim = 3"))
-        if any(cfg.domain.periodic):
-            out.append(("domain", "periodic", "a star needs an open box: set "
-                        "periodic = .false., .false., .false."))
-        if not cfg.gravity.enabled:
-            out.append(("gravity", "enabled", "a star is held together by self-gravity: "
-                        "set enabled = .true."))
+        out = self_gravitating_problems(cfg, "polytrope", "a star")
         if cfg.eos.kind == "polytrope":
             from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
             p = cfg.scene

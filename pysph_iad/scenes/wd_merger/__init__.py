@@ -12,7 +12,8 @@ import math
 import os
 from pathlib import Path
 
-from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register_scene
+from pysph_iad.scenes.base import (Metric, ModuleScene, lazy_attributes, register_scene,
+                                   self_gravitating_problems)
 from pysph_iad.scenes.wd_merger.params import WdMergerParams
 
 MSUN_CGS = 1.98847e33     # (the value of pysph_iad.reference.lane_emden, without its import)
@@ -110,16 +111,8 @@ class WdMergerScene(ModuleScene):
     def cross_check(self, cfg):
         """3D, an open box holding the binary, self-gravity, an ideal gas, stars apart, and a
         relaxed-star file of this star (or a place a new one can be written)."""
-        out = []
+        out = self_gravitating_problems(cfg, "merger", "the binary")
         p = cfg.scene
-        if cfg.domain.ndim != 3:
-            out.append(("domain", "ndim", "the merger scene is 3D: set ndim = 3"))
-        if any(cfg.domain.periodic):
-            out.append(("domain", "periodic", "the binary needs an open box: set "
-                        "periodic = .false., .false., .false."))
-        if not cfg.gravity.enabled:
-            out.append(("gravity", "enabled", "the stars are held together by self-gravity: "
-                        "set enabled = .true."))
         if cfg.eos.kind != "ideal":
             out.append(("eos", "kind", f"the merger scene evolves an ideal gas, not "
                         f"kind = {cfg.eos.kind!r}: set kind = 'ideal'"))
