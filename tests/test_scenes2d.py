@@ -269,3 +269,21 @@ def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) ->
         assert (tmp_path / name).is_file(), name
     rows = json.loads((tmp_path / "instability_study.json").read_text())
     assert len(rows) == 12 and {r["scene"] for r in rows} == {"noh", "kelvin_helmholtz", "rayleigh_taylor"}
+
+
+# ---------------------------------------------------------------- the set-up checks
+@pytest.mark.parametrize("nml, over, key", [
+    ("kelvin_helmholtz.nml", {"kelvin_helmholtz": {"wavelength": 0.3}}, "&kelvin_helmholtz wavelength: 0.3 does not divide"),
+    ("kelvin_helmholtz.nml", {"domain": {"periodic": [True, False, False]}}, "&domain periodic: the shear layer"),
+    ("rayleigh_taylor.nml", {"rayleigh_taylor": {"wavelength": 0.3}}, "&rayleigh_taylor wavelength: 0.3 does not divide"),
+    ("rayleigh_taylor.nml", {"domain": {"periodic": [True, True, False]}}, "&domain periodic: periodic in x, walls"),
+])
+def test_growth_scenes_refuse_a_box_their_mode_does_not_fit(nml, over, key) -> None:
+    # GrowthScene's checks: the mode must divide the box width; KH is periodic in x and y,
+    # RT in x only (walls in y) -- refused before any set-up, naming the key
+    from pysph_iad.errors import ConfigError
+    from pysph_iad.loader import load_config
+    from pysph_iad.shipped import shipped_namelist
+    with pytest.raises(ConfigError, match=key):
+        load_config(shipped_namelist(nml), over)
+    load_config(shipped_namelist(nml))       # the shipped namelist itself passes
