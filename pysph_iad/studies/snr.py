@@ -319,7 +319,7 @@ def main(argv: list[str]) -> int:
                     "the namelist's), C (stretched lattice, delta 0); rows get its labels and numbers")
     ap.add_argument("--placement", choices=["random", "stretched"], default=None)
     ap.add_argument("--ambient-gap", type=float, default=None, metavar="G",
-                    help="&snr ambient_gap (default: the namelist's 0)")
+                    help="&snr ambient_gap (default: the namelist's, 0.5 in inputs/snr.nml)")
     ap.add_argument("--fig5", type=Path, default=None, metavar="SNAPSHOT",
                     help="only draw Fig. 5 (the IAD0 matrix against radius) of this snapshot")
     ap.add_argument("--delta", type=float, default=None, metavar="KM_S",
