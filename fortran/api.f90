@@ -107,6 +107,31 @@ subroutine build_tree(n, ndim, pos, leafsize, maxnode, order, node_lo, node_hi, 
                   node_child, nnode, ierr)
 end subroutine build_tree
 
+subroutine tree_ranges(n, leafsize, maxnode, node_start, node_end, node_child, nnode, ierr)
+  ! the partition build_tree makes of n distinct particles (sph_tree's tree_ranges)
+  use sph_tree, only: ranges => tree_ranges
+  implicit none
+  integer, intent(in) :: n, leafsize, maxnode
+  integer, intent(inout) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)
+  integer, intent(out) :: nnode, ierr
+  call ranges(n, leafsize, maxnode, node_start, node_end, node_child, nnode, ierr)
+end subroutine tree_ranges
+
+subroutine refit_tree(n, ndim, pos, maxnode, nnode, node_start, node_end, node_child, pad, &
+                      node_lo, node_hi, cost)
+  ! the node boxes for the current positions, the partition kept (block steps' substeps);
+  ! cost: sum over leaves of count x padded box volume (sph_tree's tree_refit)
+  use sph_tree, only: tree_refit
+  implicit none
+  integer, intent(in) :: n, ndim, maxnode, nnode
+  real(8), intent(in) :: pos(3, n), pad
+  integer, intent(in) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)
+  real(8), intent(inout) :: node_lo(3, maxnode), node_hi(3, maxnode)
+  real(8), intent(out) :: cost
+  call tree_refit(n, ndim, pos, nnode, node_start(1:nnode), node_end(1:nnode), &
+                  node_child(:, 1:nnode), pad, node_lo(:, 1:nnode), node_hi(:, 1:nnode), cost)
+end subroutine refit_tree
+
 subroutine update_hmax(n, h, maxnode, nnode, node_start, node_end, node_child, node_hmax)
   use sph_tree, only: tree_update_hmax
   implicit none

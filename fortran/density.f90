@@ -91,7 +91,7 @@ contains
     nfail = 0
     nfloor = 0
     hratio_max = 0.0_dp
-    !$omp parallel if (nact >= 2048) default(none) &
+    !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo, node_hi, node_start, &
     !$omp        node_end, node_child, boxsize, periodic, ntab, tab, eta, htol, hmax, &
     !$omp        use_list, noff, nnb, nlist, slack, nmin, floored_flag, nact, act) &

@@ -58,7 +58,7 @@ contains
     std = (scheme == SCHEME_STD)
     allocate (prho2(n), hinv(n), hnorm(n))
     ! (a handful of active particles, block steps: one thread saves the fork and barriers)
-    !$omp parallel if (nact >= 2048) default(none) &
+    !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm, &
     !$omp        alphas, beta_scaled, radial, vsig, nact, act, drhodt) &
@@ -180,7 +180,7 @@ contains
     integer :: a, ia
     real(dp) :: dtc, fa
     fa = max(alpha, 1.0_dp)
-    !$omp parallel do if (nact >= 2048) schedule(static) default(none) &
+    !$omp parallel do if (nact >= 256) schedule(static) default(none) &
     !$omp shared(n, h, vsig, acc, u, dudt, fa, c_cour, c_force, c_energy, dt_part, nact, act) &
     !$omp private(a, ia, dtc)
     do ia = 1, nact

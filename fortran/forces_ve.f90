@@ -65,7 +65,7 @@ contains
     ramp = 0.0_dp
     if (amax > amin) ramp = 1.0_dp/(amax - amin)
     allocate (prho2(n), hinv(n), hnorm(n))
-    !$omp parallel if (nact >= 2048) default(none) &
+    !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm, &
     !$omp        xv, amin, amax, ramp, alphas, beta_scaled, radial, vsig, nact, act, drhodt) &

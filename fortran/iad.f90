@@ -88,7 +88,7 @@ contains
     ! the neighbours' volumes m_b/rho_b once per particle, not once per pair
     allocate (volb(n))
     volb = mass/rho
-    !$omp parallel do if (nact >= 2048) schedule(dynamic, 64) default(none) &
+    !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
     !$omp shared(n, ndim, pos, mass, rho, h, noff, nnb, nlist, boxsize, periodic, ntab, tab, &
     !$omp        scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, fallback, volb, &
     !$omp        nact, act) &

@@ -113,7 +113,7 @@ contains
     pz = pos(3, :)
     novf = 0
     nmask = count(mask > 0)
-    !$omp parallel if (nmask >= 2048) default(none) &
+    !$omp parallel if (nmask >= 256) default(none) &
     !$omp private(cand, hit, a, b, b0, j, m, i, c, lf, ccap, ncand, cnt, capa, k, off, x, &
     !$omp         xs, dx, r2, ra2, reach, d, g, gap2, exact, any_active) &
     !$omp shared(n, nnode, node_lo, node_hi, node_start, node_end, node_child, node_hmax, boxsize, &

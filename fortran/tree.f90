@@ -14,7 +14,7 @@ module sph_tree
   use sph_kinds, only: dp
   implicit none
   private
-  public :: tree_build, tree_capacity, tree_update_hmax, tree_gather, min_image
+  public :: tree_refit, tree_ranges, tree_build, tree_capacity, tree_update_hmax, tree_gather, min_image
 
   integer, parameter :: stack_size = 256
 
@@ -168,6 +168,83 @@ contains
       if (k < i) r = j
     end do
   end subroutine select_kth
+
+  !> The partition tree_build makes of n particles when no node stops early for coincident
+  !> particles: node ranges and children only (the ranges depend on n and leafsize alone,
+  !> split at the middle, in the same depth-first order). With the particles in the order of
+  !> that build it is the build's tree, so a restarted run refits the tree of the run it
+  !> continues. ierr = 1 if maxnode or the stack is too small.
+  subroutine tree_ranges(n, leafsize, maxnode, node_start, node_end, node_child, nnode, ierr)
+    integer, intent(in) :: n, leafsize, maxnode
+    integer, intent(out) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)
+    integer, intent(out) :: nnode, ierr
+    integer :: stack(stack_size), top, nd, mid, s, e
+    ierr = 0
+    nnode = 1
+    node_start(1) = 1
+    node_end(1) = n
+    top = 1
+    stack(1) = 1
+    do while (top > 0)
+      nd = stack(top)
+      top = top - 1
+      s = node_start(nd)
+      e = node_end(nd)
+      node_child(:, nd) = 0
+      if (e - s + 1 <= leafsize) cycle
+      if (nnode + 2 > maxnode .or. top + 2 > stack_size) then
+        ierr = 1
+        return
+      end if
+      mid = (s + e)/2
+      node_child(1, nd) = nnode + 1
+      node_child(2, nd) = nnode + 2
+      node_start(nnode + 1) = s
+      node_end(nnode + 1) = mid
+      node_start(nnode + 2) = mid + 1
+      node_end(nnode + 2) = e
+      stack(top + 1) = nnode + 2
+      stack(top + 2) = nnode + 1
+      top = top + 2
+      nnode = nnode + 2
+    end do
+  end subroutine tree_ranges
+
+  !> Refit: the node boxes recomputed for the particles' current positions, the tree's
+  !> partition (node_start, node_end, node_child) kept (children always have larger ids
+  !> than their parent: one backward sweep). cost: the sum over leaves of the particle count
+  !> times the volume of the leaf box padded by pad on every side, over the first ndim axes
+  !> (what a neighbour walk from the leaf scans, up to a constant): the caller compares it
+  !> with its value right after the last build to decide when to build again.
+  subroutine tree_refit(n, ndim, pos, nnode, node_start, node_end, node_child, pad, node_lo, &
+                        node_hi, cost)
+    integer, intent(in) :: n, ndim, nnode
+    real(dp), intent(in) :: pos(3, n), pad
+    integer, intent(in) :: node_start(nnode), node_end(nnode), node_child(2, nnode)
+    real(dp), intent(inout) :: node_lo(3, nnode), node_hi(3, nnode)
+    real(dp), intent(out) :: cost
+    integer :: nd, i, c1, c2
+    real(dp) :: lo(3), hi(3)
+    cost = 0.0_dp
+    do nd = nnode, 1, -1
+      c1 = node_child(1, nd)
+      if (c1 == 0) then
+        lo = pos(:, node_start(nd))
+        hi = lo
+        do i = node_start(nd) + 1, node_end(nd)
+          lo = min(lo, pos(:, i))
+          hi = max(hi, pos(:, i))
+        end do
+        cost = cost + (node_end(nd) - node_start(nd) + 1)*product(hi(1:ndim) - lo(1:ndim) + 2.0_dp*pad)
+      else
+        c2 = node_child(2, nd)
+        lo = min(node_lo(:, c1), node_lo(:, c2))
+        hi = max(node_hi(:, c1), node_hi(:, c2))
+      end if
+      node_lo(:, nd) = lo
+      node_hi(:, nd) = hi
+    end do
+  end subroutine tree_refit
 
   !> Largest smoothing length below each node (particles already in tree order).
   subroutine tree_update_hmax(n, h, nnode, node_start, node_end, node_child, node_hmax)

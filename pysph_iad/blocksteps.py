@@ -82,6 +82,11 @@ class Block:
     #: (kicks, drift, prediction, levels, limiter: the bookkeeping of the block steps)
     t_eval: float = 0.0
     t_book: float = 0.0
+    #: the tree the substeps refit (NeighbourSearch.refit): its walk-cost proxy after its
+    #: build and the pad it was measured with, in the snapshot so that a restart inside the
+    #: block replays the same tree (NeighbourSearch.restore); 0: none (build one)
+    tree_cost0: float = 0.0
+    tree_pad: float = 0.0
 
     def time(self, tick) -> float | np.ndarray:
         return self.t_start + self.length * (np.asarray(tick, dtype=np.float64) / TICKS)
@@ -95,13 +100,16 @@ class Block:
         return self.tick >= TICKS
 
     def meta(self) -> dict[str, object]:
-        return {"BlockStart": self.t_start, "BlockLength": self.length, "BlockTick": int(self.tick)}
+        return {"BlockStart": self.t_start, "BlockLength": self.length, "BlockTick": int(self.tick),
+                "BlockTreeCost": self.tree_cost0, "BlockTreePad": self.tree_pad}
 
     @classmethod
     def from_meta(cls, meta: dict) -> "Block | None":
         if "BlockLength" not in meta or int(meta.get("BlockTick", TICKS)) >= TICKS:
             return None
-        return cls(float(meta["BlockStart"]), float(meta["BlockLength"]), int(meta["BlockTick"]))
+        return cls(float(meta["BlockStart"]), float(meta["BlockLength"]), int(meta["BlockTick"]),
+                   tree_cost0=float(meta.get("BlockTreeCost", 0.0)),
+                   tree_pad=float(meta.get("BlockTreePad", 0.0)))
 
 
 def has_bin_state(path) -> bool:
@@ -259,7 +267,12 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     new.active[:] = active
     # 4. the partial evaluation (puts the state in tree order)
     t_mid = time.perf_counter()
-    report = step.compute(new, predicted=True, partial=True)
+    # the tree: built at the block's first substep, refitted after (a restart inside the
+    # block replays the interrupted run's tree first)
+    if T > 0 and step.search.nnode == 0 and block.tree_cost0 > 0.0:
+        step.search.restore(new, block.tree_cost0, block.tree_pad)
+    report = step.compute(new, predicted=True, partial=True, refit=T > 0)
+    block.tree_cost0, block.tree_pad = step.search.tree_cost0, step.search.tree_pad
     t_after = time.perf_counter()
     act = np.flatnonzero(new.active)
     # 5. closing kicks, new limits and levels

@@ -79,6 +79,10 @@ class NeighbourSearch:
         self._nlist = np.zeros(0, dtype=np.int32)
         self.nnode = 0
         self.hratio_max = 1.0
+        #: the walk-cost proxy of the tree's boxes right after its last build (see refit)
+        self.tree_cost0 = 0.0
+        self.tree_pad = 0.0
+        self.refits = 0          # refits since the last build
 
     def _alloc(self, n: int) -> None:
         if n == self._n:
@@ -111,7 +115,48 @@ class NeighbourSearch:
         self.nnode = int(nnode)
         perm = self.order - 1
         self.walk_counts = np.ascontiguousarray(self.walk_counts[perm])
+        self.refits = 0
+        self.tree_cost0 = 0.0
         return perm
+
+    def refit(self, state: ParticleState, pad: float, grow: float, rebuild: bool = False) -> bool:
+        """Block steps' substeps: keep the tree's partition and the state's order, and
+        recompute the node boxes for the current positions (O(N), no sort, no permutation),
+        unless ``rebuild`` or the tree has degraded: when the leaves' padded box volumes
+        (each leaf's count times its box widened by ``pad`` on every side, ``pad`` as at the
+        last build: what a walk from the leaf scans) exceed ``grow`` times their value right
+        after the build, build again. Returns True if it refitted, False if it built a new
+        tree (the state then permuted, as :meth:`sort`). A tree in which a node stopped early
+        for coincident particles is built again each time (its partition is not the one
+        :meth:`restore` can replay)."""
+        if (not rebuild and self.tree_cost0 > 0.0 and self._n == state.n
+                and self.nnode == self.maxnode):
+            if self._refit(state) <= grow * self.tree_cost0:
+                self.refits += 1
+                return True
+        self.sort(state)
+        self.tree_pad = float(pad)
+        self.tree_cost0 = self._refit(state)     # the built boxes themselves: their cost
+        return False
+
+    def restore(self, state: ParticleState, cost0: float, pad: float) -> None:
+        """A restarted run on block steps, inside a block: the tree the interrupted run was
+        refitting (its partition replayed over the state, which a snapshot keeps in that
+        build's order, fortran tree_ranges), with that build's cost and pad, so that the next
+        :meth:`refit` decides and walks exactly as the interrupted run would have."""
+        self._alloc(state.n)
+        nnode, ierr = _core.tree_ranges(state.n, LEAFSIZE, self.node_start, self.node_end,
+                                        self.node_child)
+        if ierr:
+            raise RuntimeFailure("tree ranges ran out of nodes or stack")
+        self.nnode = int(nnode)
+        self.tree_pad, self.tree_cost0 = float(pad), float(cost0)
+        self._refit(state)
+
+    def _refit(self, state: ParticleState) -> float:
+        return float(_core.refit_tree(self.domain.ndim, state.pos.T, self.nnode, self.node_start,
+                                      self.node_end, self.node_child, self.tree_pad,
+                                      self.node_lo, self.node_hi))
 
     def sort(self, state: ParticleState) -> np.ndarray:
         """Build the tree and put the state in its order; returns the order applied."""

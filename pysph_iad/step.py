@@ -157,6 +157,12 @@ class _KeptGeometry:
     n_fallback: int
 
 
+#: block steps' substeps refit the tree of the block's last build to the current positions
+#: and build it again only when the leaves' padded box volumes (what the neighbour walk
+#: scans) have grown by this factor since (``NeighbourSearch.refit``): a build and the
+#: state's permutation cost 1.5-2x a refit's walk penalty at 1.25 (README "Time to solution")
+TREE_GROW = 1.25
+
 _GEOMETRY_FIELDS = ("rho", "h", "omega", "nneigh", "iad_fallback")
 
 
@@ -411,7 +417,7 @@ class Step:
 
     # --- the whole evaluation -----------------------------------------------------------
     def compute(self, state: ParticleState, predicted: bool = False,
-                partial: bool = False) -> ForceReport:
+                partial: bool = False, refit: bool = False) -> ForceReport:
         """Accelerations and du/dt for the state at its positions. The forces are evaluated
         with ``state.vel_pred`` and ``state.u_pred``: the integrator's predicted values when
         ``predicted``, else (a state at rest in time: set-up, restart, relaxation) copies of
@@ -419,7 +425,10 @@ class Step:
         ``partial`` (block time steps, :mod:`pysph_iad.blocksteps`): only the particles with
         ``state.active`` set get lists, h, rho, Omega, IAD coefficients (kept in
         ``state.cij``), rates and a new step limit; the others keep theirs (the tree, the EOS
-        and the lists' reach use every particle's current values)."""
+        and the lists' reach use every particle's current values). ``refit`` (partial
+        evaluations inside a block): the tree of the last one is refitted to the current
+        positions instead of built again, unless it has degraded (``NeighbourSearch.refit``,
+        ``TREE_GROW``), and the state keeps its order."""
         new = tuple(f for f in self.eos.fields if not state.has(f))
         new_terms = tuple(f for f in self.fields if not state.has(f))
         state.ensure_fields(self.fields)
@@ -433,7 +442,8 @@ class Step:
         self.act = self.geo_act = None
         if partial:
             t0 = time.perf_counter()
-            self.search.sort(state)           # the state in tree order before the active list
+            # the state in tree order before the active list
+            self.search.refit(state, 2.0 * SLACK * float(np.mean(state.h)), TREE_GROW, rebuild=not refit)
             t["tree"] = time.perf_counter() - t0
             self.act = (np.flatnonzero(state.active) + 1).astype(np.int32)
             exact = self._geometry(state, t, sorted_=True)

@@ -101,10 +101,10 @@ def test_halo_gives_the_active_particles_the_rates_of_a_full_evaluation() -> Non
     compute = step.compute
     before = {}
 
-    def keep(st, predicted=False, partial=False):
+    def keep(st, predicted=False, partial=False, **kw):
         if partial:
             before["state"] = st.copy()
-        return compute(st, predicted=predicted, partial=partial)
+        return compute(st, predicted=predicted, partial=partial, **kw)
 
     halos = 0
     for _ in range(8):
