@@ -39,19 +39,32 @@ from pysph_iad.loader import config_from_text  # noqa: E402
 from pysph_iad.scenes.sedov import measure  # noqa: E402
 
 
-def sedov(nside: int, individual: bool, threads: int, scheme: str = "iad0") -> dict:
-    # the criterion and Courant factor the README's time-to-solution table was measured with
-    # (the per-pair signal velocity at 0.18: its largest value within the 1e-3 energy bound)
-    text = sedov_text(nside, scheme).replace("  courant = 0.2", "  courant = 0.18").replace(
+#: the time-step criterion of the block-step runs (README "Time to solution"): the per-pair
+#: signal velocity at Phantom's Courant factor 0.3, with the acceleration criterion at 0.1,
+#: which holds the explosion's first steps (where the energy error is made) and binds almost
+#: nowhere else (global steps at 32^3: 149 against 147 with 0.25)
+CRITERION = {"courant": 0.3, "force": 0.1}
+
+
+def sedov(nside: int, individual: bool, threads: int, scheme: str = "iad0",
+          courant: float = CRITERION["courant"], force: float = CRITERION["force"]) -> dict:
+    text = sedov_text(nside, scheme).replace("  courant = 0.2", f"  courant = {courant}").replace(
+        "  force = 0.25", f"  force = {force}").replace(
         "  energy = 0.3", f"  energy = 0.3\n  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}")
+    # outputs (block ends: every particle synchronised) as shipped, every 0.02
+    text = text.replace("  dt_snap = 0.05", "  dt_snap = 0.02")
     cfg = config_from_text(text, f"<sedov {nside}>")
     out = Path(tempfile.mkdtemp(prefix=f"tts_{nside}_{individual}_"))
     t0, c0 = time.perf_counter(), time.process_time()
     res = run(cfg, output_dir=out, quiet=True, threads=threads)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     m = measure(cfg, res.state)
-    e = read_diagnostics(out / "diagnostics.csv")["e_tot"]
-    return {"nside": nside, "mode": "individual" if individual else "global", "wall": wall,
+    diag = read_diagnostics(out / "diagnostics.csv")
+    e = diag["e_tot"]
+    # the energy where every particle is synchronised (the outputs: block ends), and over
+    # every substep (a particle inside its step counts with its predicted v and u there)
+    sync = np.abs(diag["time"] / cfg.dt_snap - np.round(diag["time"] / cfg.dt_snap)) < 1e-9
+    return {"dE_sync": float(np.max(np.abs(e[sync] - e[0])) / abs(e[0])),"nside": nside, "mode": "individual" if individual else "global", "wall": wall,
             "steps": res.steps, "updates": res.updates, "l1": m["l1_density"],
             "rs_err": m.get("shock_radius_error", float("nan")),
             "dE": float(np.max(np.abs(e - e[0])) / abs(e[0])), "t_eval": res.t_eval,
@@ -83,15 +96,18 @@ def main() -> None:
     ap.add_argument("--sizes", default="32")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--phantom", type=Path, default=None)
+    ap.add_argument("--courant", type=float, default=CRITERION["courant"])
+    ap.add_argument("--force", type=float, default=CRITERION["force"])
     args = ap.parse_args()
     rows = []
     for nside in (int(s) for s in args.sizes.split(",")):
         for individual in (True, False):
-            r = sedov(nside, individual, args.threads)
+            r = sedov(nside, individual, args.threads, courant=args.courant, force=args.force)
             rows.append(r)
             print(f"sedov {nside}^3 {r['mode']:10s} wall {r['wall']:7.1f} s  steps {r['steps']:5d}  "
                   f"updates {r['updates']:10d} ({r['updates'] / nside**3:6.1f} N)  L1 {r['l1']:.4f}  "
-                  f"R_s err {r['rs_err']:+.4f}  |dE|/E0 {r['dE']:.2e}  cpu {r['cpu']:.1f} s"
+                  f"R_s err {r['rs_err']:+.4f}  |dE|/E0 {r['dE']:.2e} (at the outputs {r['dE_sync']:.2e})"
+                  f"  cpu {r['cpu']:.1f} s"
                   + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}"
                      if individual else ""), flush=True)
         ind, glob = rows[-2], rows[-1]

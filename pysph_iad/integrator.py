@@ -54,10 +54,14 @@ def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState
 def unphysical(state: ParticleState) -> str:
     """Why a state cannot be carried on ('' if it can): non-finite pos, vel, u or h, or u < 0."""
     for name in ("pos", "vel", "u", "h"):
+        if np.isfinite(np.sum(getattr(state, name))):
+            continue         # a finite sum has no NaN or inf term: the exact check only if not
         bad = ~np.isfinite(getattr(state, name)).reshape(state.n, -1).all(axis=1)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             return f"{int(bad.sum())} particles have a non-finite {name} (first id {int(state.ids[i])})"
+    if state.u.min() >= 0:
+        return ""
     neg = state.u < 0
     if neg.any():
         i = int(np.flatnonzero(neg)[0])

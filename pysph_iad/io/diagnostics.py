@@ -38,9 +38,13 @@ def conserved(state: ParticleState) -> dict[str, float]:
     """The energies, linear and angular momentum and the centre of mass (a diagnostics row)."""
     m = state.mass
     e = energies(state)
-    p = (m[:, None] * state.vel).sum(axis=0)
-    l = (m[:, None] * np.cross(state.pos, state.vel)).sum(axis=0)
-    com = (m[:, None] * state.pos).sum(axis=0) / m.sum()
+    x, v = state.pos, state.vel
+    # einsum, not BLAS (whose threads only cost at this size) nor np.cross (slow for (n, 3))
+    p = np.einsum("i,ij->j", m, v)
+    mx = m[:, None] * x
+    mxv = np.einsum("ij,ik->jk", mx, v)          # sum m x_j v_k
+    l = np.array([mxv[1, 2] - mxv[2, 1], mxv[2, 0] - mxv[0, 2], mxv[0, 1] - mxv[1, 0]])
+    com = mx.sum(axis=0) / m.sum()
     return {**e,
             "px": p[0], "py": p[1], "pz": p[2], "lx": l[0], "ly": l[1], "lz": l[2],
             "com_x": com[0], "com_y": com[1], "com_z": com[2]}
