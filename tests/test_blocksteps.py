@@ -19,18 +19,20 @@ from pysph_iad.scenes.sedov import measure
 from sedov_runs import sedov_text
 
 
-def _cfg(nside: int, individual: bool, extra: str = ""):
-    # the per-pair signal velocity at courant 0.18, as benchmarks/time_to_solution.py runs it
-    text = sedov_text(nside, "iad0").replace("  courant = 0.2", "  courant = 0.18").replace(
+def _cfg(nside: int, individual: bool, extra: str = "", courant: float = 0.18, force: float = 0.25):
+    # the per-pair signal velocity; courant 0.18 (force 0.25): the energy-safe factor of the
+    # first block-step measurements; benchmarks/time_to_solution.py now runs 0.3 with force 0.1
+    text = sedov_text(nside, "iad0").replace("  courant = 0.2", f"  courant = {courant}").replace(
+        "  force = 0.25", f"  force = {force}").replace(
         "  energy = 0.3", f"  energy = 0.3\n  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}" + extra)
-    return config_from_text(text, f"<sedov {nside} individual={individual}>")
+    return config_from_text(text, f"<sedov {nside} individual={individual} courant={courant}>")
 
 
 @cache
-def sedov16(individual: bool):
+def sedov16(individual: bool, courant: float = 0.18, force: float = 0.25):
     """(cfg, result, max |dE|/E0 over every row of diagnostics.csv, dE/E0 at the block ends
     t = 0.05 and 0.1, where every particle is synchronised)."""
-    cfg = _cfg(16, individual)
+    cfg = _cfg(16, individual, courant=courant, force=force)
     out = Path(tempfile.mkdtemp(prefix=f"blocks16_{individual}_"))
     res = run(cfg, output_dir=out, quiet=True, threads=2)
     d = read_diagnostics(out / "diagnostics.csv")
@@ -59,6 +61,24 @@ def test_individual_steps_conserve_energy_and_match_global_accuracy() -> None:
     # Courant factors differ by 0.1 is a few 1e-3 at this size
     assert abs(l1 - l1_g) < 0.01, (l1, l1_g)
     # and the point of it: fewer particle updates than N per global step
+    assert res.updates < 0.8 * res_g.updates, (res.updates, res_g.updates)
+
+
+def test_individual_steps_at_the_time_to_solution_criterion() -> None:
+    """benchmarks/time_to_solution.py's criterion: Phantom's Courant factor 0.3 with the
+    acceleration criterion at 0.1 (which shortens the explosion's first steps, where the
+    energy error is made). Measured at 16^3 (outputs every 0.05): dE/E0 at the block ends
+    +7.0e-4 and +5.5e-4 against the global steps' -3.4e-4 and -3.9e-4 (the block steps' own
+    error, of either sign, is ~1e-3 at this factor: README "Time to solution"; at 0.18 it is
+    ~1e-4), L1 0.1092 against 0.1090, 0.65x the global steps' updates. The bound is the issue's
+    1e-3 at the block ends; over every substep the largest |dE|/E0 is 1.5e-3 (particles
+    half-way through a step counted with their predicted u and v), not bounded here."""
+    cfg, res, _, synced = sedov16(True, 0.3, 0.1)
+    _, res_g, _, synced_g = sedov16(False, 0.3, 0.1)
+    for e, e_g in zip(synced, synced_g):
+        assert abs(e) < 1e-3 and abs(e_g) < 1e-3, (synced, synced_g)
+    l1, l1_g = measure(cfg, res.state)["l1_density"], measure(cfg, res_g.state)["l1_density"]
+    assert abs(l1 - l1_g) < 0.01, (l1, l1_g)          # the margin of the test above
     assert res.updates < 0.8 * res_g.updates, (res.updates, res_g.updates)
 
 
