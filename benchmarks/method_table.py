@@ -111,8 +111,9 @@ def sedov_case(args, scheme, volume, deposit, extra) -> dict:
     from pysph_iad.scenes.sedov.blast import hot_centre_entropy, measure
 
     dep = {"deposit": deposit, **({"r_deposit": 0.2} if deposit == "gaussian" else {})}
+    from pysph_iad.scenes.sedov import GLOBAL_STEPS    # the schemes at fixed global steps
     over = merge({"sedov": {"nside": args.nside, **dep}, "sph": {"scheme": scheme, "volume": volume},
-                  "output": {"dt_snap": 0.1}}, extra)
+                  "output": {"dt_snap": 0.1}, "timestep": dict(GLOBAL_STEPS)}, extra)
     out = args.output / f"sedov{args.nside}_{deposit}_{scheme}_{volume}{args.tag and '_' + args.tag}"
     cfg, state, _, steps, wall = run_case("sedov.nml", over, out, args.threads, args.reuse)
     start = read_snapshot(out / "snapshot_0000.hdf5")[0]

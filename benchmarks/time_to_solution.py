@@ -50,7 +50,8 @@ def sedov(nside: int, individual: bool, threads: int, scheme: str = "iad0",
           courant: float = CRITERION["courant"], force: float = CRITERION["force"]) -> dict:
     text = sedov_text(nside, scheme).replace("  courant = 0.2", f"  courant = {courant}").replace(
         "  force = 0.25", f"  force = {force}").replace(
-        "  energy = 0.3", f"  energy = 0.3\n  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}")
+        "  signal = 'particle'\n  individual = .false.",
+        f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}")
     # outputs (block ends: every particle synchronised) as shipped, every 0.02
     text = text.replace("  dt_snap = 0.05", "  dt_snap = 0.02")
     cfg = config_from_text(text, f"<sedov {nside}>")

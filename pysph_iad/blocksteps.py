@@ -17,8 +17,11 @@ One substep (:func:`block_substep`), from the block's tick T:
 3. the active particles (``tick1 == T'``) and, for the neighbours they read, every other
    particle are predicted to t(T'): v* = v + (t - t_mid) a, with t_mid the middle of the
    particle's own step (u likewise), as the global KDK predicts;
-4. one partial force evaluation (``Step.compute(partial=True)``): rates and step limits
-   for the active particles only; lists, h, rho, Omega and IAD coefficients for them and
+4. one partial force evaluation (``Step.compute(partial=True)``) on the tree of the block's
+   first substep, refitted to the current positions (``NeighbourSearch.refit``: no sort, no
+   permutation; built again when its leaves' padded volumes have grown by
+   ``step.TREE_GROW``; its cost in the snapshot header lets a restart replay it): rates and
+   step limits for the active particles only; lists, h, rho, Omega and IAD coefficients for them and
    for the *halo*, the inactive particles in their lists (``Step.halo``), so that a pair
    reads its inactive member's geometry at the current positions, solved the same way as
    the active one's; an inactive neighbour's v and u are its predicted ones. Without the

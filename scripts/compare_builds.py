@@ -25,16 +25,23 @@ from pysph_iad.io.snapshot import read_snapshot
 ROOT = Path(__file__).resolve().parents[1]
 # (namelist, {key: value} substitutions that shrink it)
 CASES = {
-    "sedov": ("sedov.nml", {"nside": "12"}),
+    # the shipped block steps replaced by the global steps of the reference builds (an older
+    # checkout knows neither key; pysph_iad.scenes.sedov.GLOBAL_STEPS)
+    "sedov": ("sedov.nml", {"nside": "12", "courant": "0.2", "force": "0.25", "signal": None,
+                            "individual": None}),
     "sedov2d": ("sedov2d.nml", {"nside": "32"}),
     "polytrope_n1.5": ("polytrope_n1.5.nml", {"particles": "1500", "relax": "'none'"}),
     "thermal_wave": ("thermal_wave.nml", {"nside": "12"}),
 }
 
 
-def shrink(text: str, subs: dict[str, str]) -> str:
+def shrink(text: str, subs: dict[str, str | None]) -> str:
+    """The namelist text with each key's value replaced (None: the key's line removed)."""
     for key, value in subs.items():
-        text, n = re.subn(rf"(?m)^(\s*{key}\s*=\s*)[^,!\n]+", rf"\g<1>{value}", text)
+        if value is None:
+            text, n = re.subn(rf"(?m)^\s*{key}\s*=[^\n]*\n", "", text)
+        else:
+            text, n = re.subn(rf"(?m)^(\s*{key}\s*=\s*)[^,!\n]+", rf"\g<1>{value}", text)
         if not n:
             raise SystemExit(f"key {key} not found in the namelist")
     return text

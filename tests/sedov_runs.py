@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from functools import cache
 from pathlib import Path
+import re
 import tempfile
 
 import numpy as np
@@ -10,13 +11,30 @@ import numpy as np
 from pysph_iad.loader import config_from_text
 from pysph_iad.io.diagnostics import read_diagnostics
 from pysph_iad.driver import run
-from pysph_iad.scenes.sedov import measure
+from pysph_iad.scenes.sedov import GLOBAL_STEPS, measure
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _timestep_group() -> str:
+    """GLOBAL_STEPS as a &timestep group."""
+    def lit(v):
+        return (".true." if v else ".false.") if isinstance(v, bool) else (f"'{v}'" if isinstance(v, str) else repr(v))
+    return "&timestep\n" + "".join(f"  {k} = {lit(v)}\n" for k, v in GLOBAL_STEPS.items()) + "/"
+
+
+def global_steps(text: str) -> str:
+    """A Sedov namelist's &timestep group replaced by the method tables' global steps
+    (``pysph_iad.scenes.sedov.GLOBAL_STEPS``; the shipped 3D namelist runs block steps, which
+    tests/test_blocksteps.py sets on top of this)."""
+    out, n = re.subn(r"(?ms)^&timestep\b.*?^/", _timestep_group(), text)
+    if n != 1:
+        raise ValueError("no single &timestep group in the Sedov namelist")
+    return out
+
+
 def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra: str = "") -> str:
-    text = (ROOT / ("inputs/sedov.nml" if ndim == 3 else "inputs/sedov2d.nml")).read_text()
+    text = global_steps((ROOT / ("inputs/sedov.nml" if ndim == 3 else "inputs/sedov2d.nml")).read_text())
     text = text.replace("nside = 32", f"nside = {nside}").replace("nside = 128", f"nside = {nside}")
     text = text.replace("scheme = 'iad0'", f"scheme = '{scheme}'")
     text = text.replace("nb = 100.0", f"nb = {nb}").replace("nb = 50.0", f"nb = {nb}")

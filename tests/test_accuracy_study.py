@@ -18,7 +18,10 @@ def test_methods_are_a_scheme_and_modifiers() -> None:
     over = accuracy.overrides("sedov", "iad0+ve+av+bs", 12)
     assert over["sph"] == {"scheme": "iad0", "volume": "generalised"}
     assert over["viscosity"] == {"switch": "cullen_dehnen"}
-    assert over["timestep"] == {"individual": True}
+    # the study's Sedov runs at the method tables' global steps; +bs switches block steps on
+    from pysph_iad.scenes.sedov import GLOBAL_STEPS
+    assert over["timestep"] == {**GLOBAL_STEPS, "individual": True}
+    assert accuracy.overrides("sedov", "iad0", 12)["timestep"] == GLOBAL_STEPS
     assert over["sedov"] == {"nside": 12}
     with pytest.raises(PysphError, match="unknown scheme 'sph'"):
         accuracy.parse_method("sph")

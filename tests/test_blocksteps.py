@@ -24,7 +24,8 @@ def _cfg(nside: int, individual: bool, extra: str = "", courant: float = 0.18, f
     # first block-step measurements; benchmarks/time_to_solution.py now runs 0.3 with force 0.1
     text = sedov_text(nside, "iad0").replace("  courant = 0.2", f"  courant = {courant}").replace(
         "  force = 0.25", f"  force = {force}").replace(
-        "  energy = 0.3", f"  energy = 0.3\n  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}" + extra)
+        "  signal = 'particle'\n  individual = .false.",
+        f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}" + extra)
     return config_from_text(text, f"<sedov {nside} individual={individual} courant={courant}>")
 
 

@@ -106,6 +106,9 @@ def overrides(scene: str, method: str, size: int, quick: bool = False,
     """The namelist overrides of one case."""
     scheme, mods = parse_method(method)
     over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}}
+    if scene == "sedov":       # the methods compared at the README tables' global steps
+        from pysph_iad.scenes.sedov import GLOBAL_STEPS
+        over["timestep"] = dict(GLOBAL_STEPS)
     for m in mods:
         group, key, value = MODIFIERS[m]
         over.setdefault(group, {})[key] = value

@@ -10,6 +10,15 @@ from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register
 from pysph_iad.scenes.sedov.params import SedovParams
 
 
+#: the &timestep of the README's Sedov method tables, the method tests and the studies that
+#: compare schemes (``accuracy-study``, ``benchmarks/method_table.py``): global steps with the
+#: per-particle criterion at courant 0.2, which hold the time integration fixed and exactly
+#: conservative while the spatial method varies. The shipped ``inputs/sedov.nml`` runs block
+#: steps at the per-pair criterion instead (README "Time to solution").
+GLOBAL_STEPS = {"courant": 0.2, "force": 0.25, "energy": 0.3, "signal": "particle",
+                "individual": False}
+
+
 class Sedov(ModuleScene):
     """A point explosion in a uniform, cold medium, against the similarity solution."""
 
