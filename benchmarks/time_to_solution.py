@@ -99,10 +99,18 @@ def main() -> None:
     ap.add_argument("--phantom", type=Path, default=None)
     ap.add_argument("--courant", type=float, default=CRITERION["courant"])
     ap.add_argument("--force", type=float, default=CRITERION["force"])
+    ap.add_argument("--limiter", type=float, default=None,
+                    help="the gathered limiter's factor (pysph_iad.blocksteps.LIMITER, 2 as shipped)")
+    ap.add_argument("--no-global", action="store_true", help="the block-step run only")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="measure each size this many times, ours and Phantom alternating")
     args = ap.parse_args()
+    if args.limiter is not None:
+        from pysph_iad import blocksteps
+        blocksteps.LIMITER = float(args.limiter)
     rows = []
-    for nside in (int(s) for s in args.sizes.split(",")):
-        for individual in (True, False):
+    for nside in [int(s) for s in args.sizes.split(",")] * max(1, args.repeat):
+        for individual in ((True,) if args.no_global else (True, False)):
             r = sedov(nside, individual, args.threads, courant=args.courant, force=args.force)
             rows.append(r)
             print(f"sedov {nside}^3 {r['mode']:10s} wall {r['wall']:7.1f} s  steps {r['steps']:5d}  "
@@ -111,14 +119,15 @@ def main() -> None:
                   f"  cpu {r['cpu']:.1f} s"
                   + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}"
                      if individual else ""), flush=True)
-        ind, glob = rows[-2], rows[-1]
-        print(f"  individual / global: wall {ind['wall'] / glob['wall']:.2f}, updates "
-              f"{ind['updates'] / glob['updates']:.2f}, L1 {ind['l1'] / glob['l1']:.3f}")
+        ind, glob = (rows[-1], None) if args.no_global else (rows[-2], rows[-1])
+        if glob is not None:
+            print(f"  individual / global: wall {ind['wall'] / glob['wall']:.2f}, updates "
+                  f"{ind['updates'] / glob['updates']:.2f}, L1 {ind['l1'] / glob['l1']:.3f}")
         if args.phantom is not None and nside == 32:
             wp, cp = phantom(args.phantom, args.threads)
             print(f"  phantom sedov (its folder {args.phantom}): wall {wp:.1f} s, cpu {cp:.1f} s; "
-                  f"ours / phantom, wall (cpu): individual {ind['wall'] / wp:.2f} "
-                  f"({ind['cpu'] / cp:.2f}), global {glob['wall'] / wp:.2f} ({glob['cpu'] / cp:.2f})")
+                  f"ours / phantom, wall (cpu): individual {ind['wall'] / wp:.2f} ({ind['cpu'] / cp:.2f})"
+                  + (f", global {glob['wall'] / wp:.2f} ({glob['cpu'] / cp:.2f})" if glob else ""))
 
 
 if __name__ == "__main__":
