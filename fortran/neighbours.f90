@@ -251,8 +251,8 @@ contains
 
   !> The block steps' limiter over the lists of the particles act(1:nact): the gather,
   !> nb_min(a) = min over a's list of lim(b), and the scatter, need(b) = max over the active
-  !> a whose list holds b of level(a) - dlevel (need starts at -1). Serial, so that the result
-  !> does not depend on the thread count (a pass over the active pairs: cheap).
+  !> a whose list holds b of level(a) - dlevel (need starts at -1). The scatter is an atomic
+  !> max, whose result does not depend on the order: the same for any thread count.
   subroutine list_limiter(n, noff, nnb, nl, nlist, nact, act, lim, level, dlevel, nb_min, need)
     integer, intent(in) :: n, nl, nact, act(nact), dlevel
     integer(8), intent(in) :: noff(n + 1)
@@ -260,11 +260,13 @@ contains
     real(dp), intent(in) :: lim(n)
     real(dp), intent(out) :: nb_min(n)
     integer, intent(out) :: need(n)
-    integer :: ia, a, b, la
+    integer :: ia, a, b, la, cur
     integer(8) :: k
     real(dp) :: m
     nb_min = huge(1.0_dp)
     need = -1
+    !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
+    !$omp shared(nact, act, level, dlevel, noff, nnb, nlist, lim, need, nb_min) private(ia, a, la, m, k, b, cur)
     do ia = 1, nact
       a = act(ia)
       la = level(a) - dlevel
@@ -272,10 +274,16 @@ contains
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
         m = min(m, lim(b))
-        need(b) = max(need(b), la)
+        !$omp atomic read
+        cur = need(b)
+        if (cur < la) then
+          !$omp atomic update
+          need(b) = max(need(b), la)
+        end if
       end do
       nb_min(a) = m
     end do
+    !$omp end parallel do
   end subroutine list_limiter
 
 end module sph_neighbours
