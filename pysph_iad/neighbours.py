@@ -52,6 +52,12 @@ class Domain:
 
     def wrap(self, pos: np.ndarray) -> np.ndarray:
         """Periodic axes folded back into the box (a new array)."""
+        if pos.ndim == 2 and pos.shape[1] == 3 and all(self.periodic[:3]):
+            # every axis periodic: the same arithmetic as below on the whole array at once
+            out = pos - self.box_lo
+            np.mod(out, self.boxsize, out=out)
+            out += self.box_lo
+            return out
         out = pos.copy()
         for k in range(3):
             if self.periodic[k]:
