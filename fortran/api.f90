@@ -192,6 +192,24 @@ subroutine neighbour_lists(n, pos, h, maxnode, nnode, node_lo, node_hi, node_sta
                    slack, noff, nnb, nl, nlist, novf, mask)
 end subroutine neighbour_lists
 
+subroutine block_drift(n, ndim, tick, tick_next, t_start, length, ticks, box_lo, box_size, periodic, &
+                       tick0, tick1, pos, vel, acc, u, dudt, rho, drhodt, h, cij, vel_pred, u_pred, &
+                       active)
+  ! Block steps: one substep's opening kicks, drift, drift of rho/h/c_ij and prediction of
+  ! v and u, over every particle (sph_blocks)
+  use sph_blocks, only: drift => block_drift
+  implicit none
+  integer, intent(in) :: n, ndim, periodic(3)
+  integer(8), intent(in) :: tick, tick_next, tick0(n), tick1(n)
+  real(8), intent(in) :: t_start, length, ticks, box_lo(3), box_size(3)
+  real(8), intent(in) :: acc(3, n), dudt(n), drhodt(n)
+  real(8), intent(inout) :: pos(3, n), vel(3, n), u(n), rho(n), h(n), cij(6, n)
+  real(8), intent(inout) :: vel_pred(3, n), u_pred(n)
+  integer(1), intent(inout) :: active(n)
+  call drift(n, ndim, tick, tick_next, t_start, length, ticks, box_lo, box_size, periodic, tick0, &
+             tick1, pos, vel, acc, u, dudt, rho, drhodt, h, cij, vel_pred, u_pred, active)
+end subroutine block_drift
+
 subroutine list_limiter(n, noff, nnb, nl, nlist, nact, act, lim, level, dlevel, nb_min, need)
   ! Block steps: over the active particles' lists, the smallest neighbour limit (gather) and
   ! the largest active neighbour level less dlevel (scatter); see sph_neighbours.

@@ -14,6 +14,7 @@ fortran_modules = files(
   'interpolate.f90',
   'av_switch.f90',
   'render.f90',
+  'blocks.f90',
 )
 # gradient.f90, min_image.f90 and filter_pair.f90 are not compiled alone: the modules that
 # run them once per pair include them, so that they inline (their headers say which)

@@ -233,41 +233,31 @@ def _new_limits(state: ParticleState, step: Step, act: np.ndarray) -> None:
 
 
 def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[ParticleState, ForceReport, float, int]:
-    """One substep (see the module doc); returns the new state, the force report, the time
+    """One substep (see the module doc), in place on ``state`` (the caller copies what it
+    must keep: the driver, the block's start); returns the state, the force report, the time
     advanced and the number of active particles. ``block`` advances in place."""
     t_start = time.perf_counter()
     T = block.tick
-    new = state.replace(forces_valid=False)
-    # 1. opening kicks of the steps starting now
-    opening = new.tick0 == T
-    half = 0.5 * (block.time(new.tick1[opening]) - block.time(new.tick0[opening]))
-    new.vel[opening] += half[:, None] * new.acc[opening]
-    new.u[opening] += half * new.dudt[opening]
-    # 2. drift everyone to the next end of a step
+    new = state          # in place: the driver keeps the block's start for a failure
+    new.forces_valid = False
     T1 = int(new.tick1.min())
     if T1 <= T:
         raise RuntimeFailure("block steps: a particle's step ends before the current tick")
     dt = float(block.time(T1) - block.time(T))
-    new.pos = step.domain.wrap(new.pos + dt * new.vel)
+    # 1.-3. in one pass over the particles (fortran block_drift): the opening kicks of the
+    # steps starting now; everyone drifted to the next end of a step, T1; the inactive
+    # particles' rho and h drifted with their last drho/dt (GADGET's drift: rho *=
+    # exp(drho/dt / rho dt), h *= (rho_old/rho_new)^(1/ndim), c_ij ~ 1/h^2 likewise; the
+    # active ones are evaluated afresh below); v and u of everyone predicted to T1 from the
+    # middle of its step; active: the steps that end at T1
+    d = step.domain
+    _core.block_drift(d.ndim, T, T1, block.t_start, block.length, float(TICKS), d.box_lo,
+                      d.boxsize, d.periodic, new.tick0, new.tick1, new.pos.T, new.vel.T,
+                      new.acc.T, new.u, new.dudt, new.rho, new.drhodt, new.h, new.cij.T,
+                      new.vel_pred.T, new.u_pred, new.active)
     block.tick = T1
-    now = block.now
-    # the inactive particles' rho and h drift with their last drho/dt (GADGET's drift:
-    # rho *= exp(drho/dt / rho dt), h *= (rho_old/rho_new)^(1/ndim), c_ij ~ 1/h^2 likewise);
-    # the active ones are evaluated afresh below
-    f = np.exp(np.clip(new.drhodt / new.rho * dt, -0.5, 0.5))
-    new.rho *= f
-    g = f ** (-1.0 / step.domain.ndim)
-    new.h *= g
-    new.cij *= (1.0 / (g * g))[:, None]
-    # 3. predict everyone to now
-    mid = 0.5 * (block.time(new.tick0) + block.time(new.tick1))
-    lag = now - mid
-    new.vel_pred[:] = new.vel + lag[:, None] * new.acc
-    new.u_pred[:] = new.u + lag * new.dudt
-    new.time = now
+    new.time = block.now
     new.step = state.step + 1
-    active = new.tick1 == T1
-    new.active[:] = active
     # 4. the partial evaluation (puts the state in tree order)
     t_mid = time.perf_counter()
     # the tree: built at the block's first substep, refitted after (a restart inside the

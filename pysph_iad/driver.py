@@ -96,6 +96,8 @@ class Run:
         self.individual = cfg.timestep.individual and not why
         self.fallback_note = why
         self.block: Block | None = None      # block steps: the current block (None: synchronised)
+        #: block steps: (state, tick) a failure inside the current block writes as the last good
+        self.last_good: tuple[ParticleState, int] | None = None
         self.updates = 0
         self.t_eval = self.t_book = 0.0     # block steps: evaluation and bookkeeping seconds
         self.guard: EnergyGuard | None = None  # the energy budget check (set when the run starts)
@@ -287,27 +289,32 @@ class Run:
                 self.t_eval += self.block.t_eval
                 self.t_book += self.block.t_book
             self.block = start_block(state, state.time, length)
+            self.last_good = None
         block = self.block
-        tick = block.tick
+        if self.last_good is None:
+            # the state a failure inside this block leaves behind: its start (or where a
+            # restart entered it), copied once per block; the substeps then work in place
+            self.last_good = (state.copy(), block.tick)
+        good, good_tick = self.last_good
+
+        def fail(why: str, kind: type[RuntimeFailure] = RuntimeFailure) -> None:
+            block.tick = good_tick
+            self.fail(good, snap_index, why, kind)
         try:
             new, report, dt, nact = block_substep(state, self.step, block)
         except RuntimeFailure as exc:
-            block.tick = tick
-            self.fail(state, snap_index, str(exc))
+            fail(str(exc))
         bad = unphysical(new)
         if bad:
-            block.tick = tick
-            self.fail(state, snap_index, bad)
+            fail(bad)
         with synchronised(new, block) as now:
             unstable = self.guard.check(now, self.step.energy_rate(now), dt)
         if unstable:
-            block.tick = tick
-            self.fail(state, snap_index, unstable, UnstableRun)
+            fail(unstable, UnstableRun)
         dt_min = float(np.min(new.dt_limit[new.active != 0])) if nact else dt
         if not (dt_min >= cfg.run.dt_floor):
-            block.tick = tick
-            self.fail(state, snap_index, f"the time step {dt_min:.3g} (set by the {report.dt_criterion} "
-                      f"criterion) is below dt_floor = {cfg.run.dt_floor:.3g}")
+            fail(f"the time step {dt_min:.3g} (set by the {report.dt_criterion} "
+                 f"criterion) is below dt_floor = {cfg.run.dt_floor:.3g}")
         if block.done:
             new.time = block.t_start + block.length
         new.dt = dt

@@ -231,3 +231,28 @@ def test_pair_signal_velocity_criterion_against_numpy() -> None:
     want = np.where(st.dudt < 0, np.minimum(want, st.u / -st.dudt), want)
     np.testing.assert_allclose(step.dt_part, want, rtol=1e-12)
     assert report.dt == pytest.approx(want.min(), rel=1e-12)
+
+
+def test_a_failure_inside_a_block_leaves_its_start_to_restart_from(tmp_path: Path, monkeypatch) -> None:
+    """The substeps work in place (no copy of the state per substep): a failure inside a
+    block writes the block's start, copied once, as the last good state, and the run restarts
+    from it (the block replayed from its first substep)."""
+    import pysph_iad.driver as driver
+    from pysph_iad.errors import RuntimeFailure
+    cfg = _cfg(10, True)
+    calls = {"n": 0}
+    real = driver.unphysical
+
+    def failing(state):
+        calls["n"] += 1
+        return "a test failure" if calls["n"] == 5 else real(state)
+    monkeypatch.setattr(driver, "unphysical", failing)
+    with pytest.raises(RuntimeFailure, match="a test failure"):
+        run(cfg, output_dir=tmp_path, quiet=True, threads=2)
+    monkeypatch.setattr(driver, "unphysical", real)
+    good = tmp_path / "snapshot_last_good.hdf5"
+    state, meta = read_snapshot(good)
+    assert int(meta.meta["BlockTick"]) == 0 and state.time == meta.meta["BlockStart"] == 0.0
+    assert np.all(state.tick0 == 0)                  # every particle at the block's start
+    rest = run(cfg, output_dir=tmp_path, restart=good, quiet=True, threads=2, max_steps=8)
+    assert rest.state.time > 0 and np.all(np.isfinite(rest.state.u))
