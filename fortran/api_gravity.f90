@@ -30,41 +30,43 @@ subroutine gravity_interp(m, v, ngtab, gtab, fa, pot, dpdh)
 end subroutine gravity_interp
 
 subroutine gravity_tree_forces(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, &
-                               gtab, acc, phi, nnode, ninter_node, ninter_part, ierr)
+                               gtab, mask, acc, phi, nnode, ninter_node, ninter_part, ierr)
   ! Barnes-Hut octree: accelerations and potentials (b /= a) with the softened pair law of
   ! the table, symmetrised in h_a, h_b. h = a constant array is a fixed softening.
   ! ngroup > 0: targets walk in groups (nodes of <= ngroup particles) sharing one
-  ! interaction list; ngroup <= 0: one walk per particle. ierr = 1: out of memory.
+  ! interaction list; ngroup <= 0: one walk per particle. mask(a) /= 0: a is a target (its
+  ! acc and phi written; the others' left as they are; every particle is a source: block
+  ! time steps pass the active ones). ierr = 1: out of memory.
   use sph_gravity, only: grav_tree
   implicit none
-  integer, intent(in) :: n, use_quadrupole, leafsize, ngroup, ngtab
+  integer, intent(in) :: n, use_quadrupole, leafsize, ngroup, ngtab, mask(n)
   real(8), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
   real(8), intent(inout) :: acc(3, n), phi(n)
   integer, intent(out) :: nnode, ierr
   integer(8), intent(out) :: ninter_node, ninter_part
-  call grav_tree(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, gtab, acc, &
+  call grav_tree(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, gtab, mask, acc, &
                  phi, nnode, ninter_node, ninter_part, ierr)
 end subroutine gravity_tree_forces
 
 subroutine gravity_kdtree_forces(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, &
-                                 gtab, maxnode, nnode, node_start, node_end, node_child, acc, phi, &
+                                 gtab, maxnode, nnode, node_start, node_end, node_child, mask, acc, phi, &
                                  ninter_node, ninter_part, ierr)
   ! The same forces on the neighbour search's k-d tree (build_tree's arrays, nodes 1..nnode
   ! of maxnode), so a hydro step builds one tree: pos, mass, h (and acc, phi) in the tree
   ! order the particles were permuted into after build_tree, at the positions it was built
   ! for. The k-d leaves are split further into sub-leaves of <= leafsize particles and the
-  ! multipoles computed in each call (h may have changed since the build). ierr = 1: out of
-  ! memory.
+  ! multipoles computed in each call (h may have changed since the build). mask: the targets,
+  ! as in gravity_tree_forces. ierr = 1: out of memory.
   use sph_gravity, only: grav_kdtree
   implicit none
-  integer, intent(in) :: n, use_quadrupole, leafsize, ngroup, ngtab, maxnode, nnode
+  integer, intent(in) :: n, use_quadrupole, leafsize, ngroup, ngtab, maxnode, nnode, mask(n)
   real(8), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
   integer, intent(in) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)
   real(8), intent(inout) :: acc(3, n), phi(n)
   integer, intent(out) :: ierr
   integer(8), intent(out) :: ninter_node, ninter_part
   call grav_kdtree(n, pos, mass, h, gconst, theta, use_quadrupole, leafsize, ngroup, ngtab, gtab, nnode, &
-                   node_start(1:nnode), node_end(1:nnode), node_child(:, 1:nnode), acc, phi, &
+                   node_start(1:nnode), node_end(1:nnode), node_child(:, 1:nnode), mask, acc, phi, &
                    ninter_node, ninter_part, ierr)
 end subroutine gravity_kdtree_forces
 
@@ -79,17 +81,20 @@ subroutine gravity_direct(n, pos, mass, h, gconst, ngtab, gtab, acc, phi)
 end subroutine gravity_direct
 
 subroutine gravity_correction(n, pos, mass, h, rho, omega, noff, nnb, nl, nlist, ntab, tab, ngtab, gtab, &
-                              gconst, acc_corr, zeta)
+                              gconst, zmask, amask, acc_corr, zeta)
   ! The adaptive-softening correction (Price & Monaghan 2007) over the SPH neighbour lists
   ! (padded CSR as built by neighbour_lists, 1-based, same particle order as pos) with the
-  ! SPH kernel table tab (3D) and rho, Omega of the density pass. acc_corr is overwritten.
+  ! SPH kernel table tab (3D) and rho, Omega of the density pass. acc_corr is overwritten
+  ! where amask(a) /= 0 and zeta where zmask(a) /= 0 (the others left as they are; every
+  ! neighbour of an amask particle needs zmask and a fresh list: block time steps pass the
+  ! active particles and the active particles with their halo).
   use sph_gravity, only: grav_correction
   implicit none
-  integer, intent(in) :: n, nl, ntab, ngtab
+  integer, intent(in) :: n, nl, ntab, ngtab, zmask(n), amask(n)
   real(8), intent(in) :: pos(3, n), mass(n), h(n), rho(n), omega(n), tab(4, ntab), gtab(6, ngtab), gconst
   integer(8), intent(in) :: noff(n + 1)
   integer, intent(in) :: nnb(n), nlist(nl)
   real(8), intent(inout) :: acc_corr(3, n), zeta(n)
   call grav_correction(n, pos, mass, h, rho, omega, noff, nnb, nl, nlist, ntab, tab, ngtab, gtab, &
-                       gconst, acc_corr, zeta)
+                       gconst, zmask, amask, acc_corr, zeta)
 end subroutine gravity_correction

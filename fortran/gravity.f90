@@ -325,11 +325,11 @@ contains
   !> Octree over pos (any order) and the force walk. acc, phi in the caller's order.
   !> nnode: nodes built; ninter_node / ninter_part: multipole and particle-particle
   !> interactions summed over all targets; ierr = 1: out of memory.
-  subroutine grav_tree(n, pos, mass, h, gconst, theta, use_quad, leafsize, ngroup, ngtab, gtab, acc, &
-                       phi, nnode, ninter_node, ninter_part, ierr)
-    integer, intent(in) :: n, use_quad, leafsize, ngroup, ngtab
+  subroutine grav_tree(n, pos, mass, h, gconst, theta, use_quad, leafsize, ngroup, ngtab, gtab, tmask, &
+                       acc, phi, nnode, ninter_node, ninter_part, ierr)
+    integer, intent(in) :: n, use_quad, leafsize, ngroup, ngtab, tmask(n)
     real(dp), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
-    real(dp), intent(out) :: acc(3, n), phi(n)
+    real(dp), intent(inout) :: acc(3, n), phi(n)
     integer, intent(out) :: nnode, ierr
     integer(8), intent(out) :: ninter_node, ninter_part
     integer, allocatable :: order(:), ni(:, :)
@@ -352,7 +352,7 @@ contains
     call node_moments(n, xs, ms, hs, theta, nnode, ni(:, 1:nnode), cen(:, 1:nnode), half(1:nnode), nr)
     deallocate (cen, half)
     call walk_all(n, xs, ms, hs, order, nnode, ni, nr, use_quad /= 0, ngroup, .false., ngtab, gtab, &
-                  gconst, acc, phi, ninter_node, ninter_part)
+                  gconst, tmask, acc, phi, ninter_node, ninter_part)
   end subroutine grav_tree
 
   !> The same moments and walk on the neighbour search's k-d tree (sph_tree), so that a step
@@ -376,11 +376,11 @@ contains
   !>     of their near list is out of any one target's softening range).
   !> ierr = 1: out of memory.
   subroutine grav_kdtree(n, pos, mass, h, gconst, theta, use_quad, leafsize, ngroup, ngtab, gtab, nnode, &
-                         node_start, node_end, node_child, acc, phi, ninter_node, ninter_part, ierr)
-    integer, intent(in) :: n, use_quad, leafsize, ngroup, ngtab, nnode
+                         node_start, node_end, node_child, tmask, acc, phi, ninter_node, ninter_part, ierr)
+    integer, intent(in) :: n, use_quad, leafsize, ngroup, ngtab, nnode, tmask(n)
     real(dp), intent(in) :: pos(3, n), mass(n), h(n), gconst, theta, gtab(6, ngtab)
     integer, intent(in) :: node_start(nnode), node_end(nnode), node_child(2, nnode)
-    real(dp), intent(out) :: acc(3, n), phi(n)
+    real(dp), intent(inout) :: acc(3, n), phi(n)
     integer, intent(out) :: ierr
     integer(8), intent(out) :: ninter_node, ninter_part
     integer, allocatable :: order(:), ni(:, :), stack(:)
@@ -485,15 +485,20 @@ contains
       end do
     end if
     call walk_all(n, xs, ms, hs, order, mnode, ni(:, 1:mnode), nr, use_quad /= 0, ngroup, .true., ngtab, &
-                  gtab, gconst, acc, phi, ninter_node, ninter_part)
+                  gtab, gconst, tmask, acc, phi, ninter_node, ninter_part)
   end subroutine grav_kdtree
 
-  !> Accelerations and potentials of all targets (tree-order arrays xs, ms, hs; order maps
-  !> them back to the caller's order) from the nodes ni, nr: grouped walk (ngroup > 0) or
-  !> one walk per particle. split_near: see apply_lists (the octree passes .false.).
+  !> Accelerations and potentials of the targets (tree-order arrays xs, ms, hs; order maps
+  !> them back to the caller's order; tmask(a) /= 0 in the caller's order marks a target,
+  !> every particle being a source) from the nodes ni, nr: grouped walk (ngroup > 0) or one
+  !> walk per particle. A group with no target is skipped; a group's lists come from its
+  !> whole box (targets or not), so a target's acc and phi are bit-identical to those of a
+  !> walk for every particle; the others' acc and phi are left as they were (block time
+  !> steps: only the active particles are targets). split_near: see apply_lists (the octree
+  !> passes .false.).
   subroutine walk_all(n, xs, ms, hs, order, nnode, ni, nr, quad, ngroup, split_near, ngtab, gtab, gconst, &
-                      acc, phi, ninter_node, ninter_part)
-    integer, intent(in) :: n, nnode, ngroup, ngtab, order(n), ni(NID, nnode)
+                      tmask, acc, phi, ninter_node, ninter_part)
+    integer, intent(in) :: n, nnode, ngroup, ngtab, order(n), ni(NID, nnode), tmask(n)
     real(dp), intent(in) :: xs(3, n), ms(n), hs(n), nr(NRD, nnode), gtab(6, ngtab), gconst
     logical, intent(in) :: quad, split_near
     real(dp), intent(inout) :: acc(3, n), phi(n)
@@ -502,12 +507,14 @@ contains
     type(group_work) :: lists
     integer :: i, nn, np, ng, k, g, nm, nfar, nnear, nd
     real(dp) :: ax(3), ph
+    logical :: any_target
     if (ngroup <= 0) then
       ! one walk per target, in tree order (consecutive targets walk nearly the same nodes)
       !$omp parallel do schedule(dynamic, 64) default(none) private(i, ax, ph, nn, np) &
-      !$omp shared(n, xs, ms, hs, nnode, ni, nr, quad, ngtab, gtab, gconst, acc, phi, order) &
+      !$omp shared(n, xs, ms, hs, nnode, ni, nr, quad, ngtab, gtab, gconst, acc, phi, order, tmask) &
       !$omp reduction(+: ninter_node, ninter_part)
       do i = 1, n
+        if (tmask(order(i)) == 0) cycle
         call walk(i, n, xs, ms, hs, nnode, ni, nr, quad, ngtab, gtab, ax, ph, nn, np)
         acc(:, order(i)) = gconst*ax      ! order is a permutation: no two threads write alike
         phi(order(i)) = gconst*ph
@@ -517,14 +524,24 @@ contains
       !$omp end parallel do
       return
     end if
-    ! groups: the highest nodes holding at most ngroup particles (or leaves), in walk order
+    ! groups: the highest nodes holding at most ngroup particles (or leaves), in walk order,
+    ! those with at least one target
     allocate (groups(nnode))
     ng = 0
     nd = 1
     do while (nd /= 0)
       if (ni(I_END, nd) - ni(I_START, nd) + 1 <= ngroup .or. ni(I_FIRST, nd) == 0) then
-        ng = ng + 1
-        groups(ng) = nd
+        any_target = .false.
+        do i = ni(I_START, nd), ni(I_END, nd)
+          if (tmask(order(i)) /= 0) then
+            any_target = .true.
+            exit
+          end if
+        end do
+        if (any_target) then
+          ng = ng + 1
+          groups(ng) = nd
+        end if
         nd = ni(I_NEXT, nd)
       else
         nd = ni(I_FIRST, nd)
@@ -532,13 +549,14 @@ contains
     end do
     !$omp parallel default(none) private(k, g, i, ax, ph, np, lists, nm, nfar, nnear) &
     !$omp shared(ng, groups, n, xs, ms, hs, nnode, ni, nr, quad, split_near, ngtab, gtab, gconst, acc, phi, &
-    !$omp        order) reduction(+: ninter_node, ninter_part)
+    !$omp        order, tmask) reduction(+: ninter_node, ninter_part)
     call lists%init()
     !$omp do schedule(dynamic, 1)
     do k = 1, ng
       g = groups(k)
       call group_lists(g, n, xs, ms, hs, nnode, ni, nr, lists, nm, nfar, nnear)
       do i = ni(I_START, g), ni(I_END, g)
+        if (tmask(order(i)) == 0) cycle
         call apply_lists(i, n, xs, hs, quad, split_near, ngtab, gtab, lists, nm, nfar, nnear, ax, ph, np)
         acc(:, order(i)) = gconst*ax      ! order is a permutation: no two threads write alike
         phi(order(i)) = gconst*ph
@@ -1035,14 +1053,17 @@ contains
   !> the SPH ones. The sums run over the SPH neighbour lists (symmetric, r < 2 max(h_a, h_b),
   !> b /= a, 1-based, in the order of pos), consistently with phi_a excluding b = a.
   !> acc_corr is overwritten (add it to the tree acceleration); zeta is returned as well.
+  !> zmask(a) /= 0: zeta_a is computed (its list must be fresh), amask(a) /= 0: acc_corr(:, a)
+  !> (every neighbour of such an a must have zmask set); the other entries are left as they
+  !> were (block time steps: amask the active particles, zmask those and their halo).
   subroutine grav_correction(n, pos, mass, h, rho, omega, noff, nnb, nl, nlist, ntab, tab, ngtab, &
-                             gtab, gconst, acc_corr, zeta)
-    integer, intent(in) :: n, nl, ntab, ngtab
+                             gtab, gconst, zmask, amask, acc_corr, zeta)
+    integer, intent(in) :: n, nl, ntab, ngtab, zmask(n), amask(n)
     real(dp), intent(in) :: pos(3, n), mass(n), h(n), rho(n), omega(n), tab(4, ntab)
     real(dp), intent(in) :: gtab(6, ngtab), gconst
     integer(8), intent(in) :: noff(n + 1)
     integer, intent(in) :: nnb(n), nlist(nl)
-    real(dp), intent(out) :: acc_corr(3, n), zeta(n)
+    real(dp), intent(inout) :: acc_corr(3, n), zeta(n)
     integer, parameter :: open_box(3) = 0
     real(dp), parameter :: no_box(3) = 0.0_dp, no_c(6) = 0.0_dp
     real(dp), allocatable :: hinv(:), hnorm(:)
@@ -1051,7 +1072,7 @@ contains
     allocate (hinv(n), hnorm(n))
     !$omp parallel default(none) private(a, b, k, s, dx, r2, r, v, fa, pot, dpdh, ga, gb, ax, za, zb) &
     !$omp shared(n, pos, mass, h, rho, omega, noff, nnb, nlist, ntab, tab, ngtab, gtab, gconst, acc_corr, &
-    !$omp        zeta, hinv, hnorm)
+    !$omp        zeta, hinv, hnorm, zmask, amask)
     !$omp do schedule(static)
     do a = 1, n
       hinv(a) = 1.0_dp/h(a)
@@ -1060,6 +1081,7 @@ contains
     !$omp end do nowait
     !$omp do schedule(dynamic, 64)
     do a = 1, n
+      if (zmask(a) == 0) cycle
       s = 0.0_dp
       do k = 1, nnb(a)
         b = nlist(noff(a) + k)
@@ -1076,6 +1098,7 @@ contains
     ! neighbours')
     !$omp do schedule(dynamic, 64)
     do a = 1, n
+      if (amask(a) == 0) cycle
       ax = 0.0_dp
       za = zeta(a)/omega(a)
       do k = 1, nnb(a)

@@ -89,33 +89,51 @@ class Gravity:
     def _result(self, mass: np.ndarray, acc: np.ndarray, phi: np.ndarray, **kw: int) -> GravityResult:
         return GravityResult(acc=acc, phi=phi, epot=0.5 * float(np.dot(mass, phi)), **kw)
 
+    @staticmethod
+    def _mask(n: int, mask: np.ndarray | None) -> np.ndarray:
+        """The targets as an int32 mask of length n (all when None)."""
+        if mask is None:
+            return np.ones(n, dtype=np.int32)
+        mask = np.ascontiguousarray(mask, dtype=np.int32)
+        if mask.shape != (n,):
+            raise ValueError(f"mask has shape {mask.shape}, expected ({n},)")
+        return mask
+
     # --- the force evaluations ------------------------------------------------------------
     def tree(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray | float,
-             out: tuple[np.ndarray, np.ndarray] | None = None) -> GravityResult:
-        """Octree accelerations and potentials; ``out = (acc, phi)`` reuses arrays."""
+             out: tuple[np.ndarray, np.ndarray] | None = None,
+             mask: np.ndarray | None = None) -> GravityResult:
+        """Octree accelerations and potentials; ``out = (acc, phi)`` reuses arrays. ``mask``
+        (N,): only the particles with mask /= 0 are targets (every particle a source): their
+        acc and phi are those of the evaluation for all, bit for bit, the others' entries of
+        ``out`` are left as they are (zeros without ``out``); ``epot`` is then that of the
+        phi array as it stands (block time steps)."""
         pos, mass, hh = self._inputs(pos, mass, h)
         acc, phi = out if out is not None else (np.zeros_like(pos), np.zeros(pos.shape[0]))
         if pos.shape[0] == 0:
             return self._result(mass, acc, phi)
         nnode, nmult, ndir, ierr = _core.gravity_tree_forces(
             pos.T, mass, hh, self.G, self.theta, int(self.quadrupole), self.leafsize, self.groupsize,
-            self.table, acc.T, phi)
+            self.table, self._mask(pos.shape[0], mask), acc.T, phi)
         if ierr:
             raise RuntimeFailure("gravity octree: out of memory")
         return self._result(mass, acc, phi, nnode=int(nnode), n_multipole=int(nmult), n_direct=int(ndir))
 
-    def kdtree(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray, search) -> GravityResult:
+    def kdtree(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray, search,
+               out: tuple[np.ndarray, np.ndarray] | None = None,
+               mask: np.ndarray | None = None) -> GravityResult:
         """The same forces walked on an existing k-d tree (a :class:`NeighbourSearch` after
-        its ``sort``): pos, mass, h must be in that tree's particle order, at the positions it
-        was built for; no octree is built. acc, phi come back in that order."""
+        its ``sort``, or its ``refit``): pos, mass, h must be in that tree's particle order;
+        no octree is built (the moments and boxes come from pos). acc, phi come back in that
+        order. ``out`` and ``mask`` as for :meth:`tree`."""
         pos, mass, hh = self._inputs(pos, mass, h)
-        acc, phi = np.zeros_like(pos), np.zeros(pos.shape[0])
+        acc, phi = out if out is not None else (np.zeros_like(pos), np.zeros(pos.shape[0]))
         if pos.shape[0] == 0:
             return self._result(mass, acc, phi)
         nmult, ndir, ierr = _core.gravity_kdtree_forces(
             pos.T, mass, hh, self.G, self.theta, int(self.quadrupole), self.leafsize, self.groupsize,
-            self.table, int(search.nnode), search.node_start, search.node_end, search.node_child, acc.T,
-            phi)
+            self.table, int(search.nnode), search.node_start, search.node_end, search.node_child,
+            self._mask(pos.shape[0], mask), acc.T, phi)
         if ierr:
             raise RuntimeFailure("gravity on the k-d tree: out of memory")
         return self._result(mass, acc, phi, nnode=int(search.nnode), n_multipole=int(nmult),
@@ -132,16 +150,22 @@ class Gravity:
 
     def correction(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray, rho: np.ndarray,
                    omega: np.ndarray, noff: np.ndarray, nnb: np.ndarray,
-                   nlist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   nlist: np.ndarray, zmask: np.ndarray | None = None,
+                   amask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The adaptive-softening correction acceleration (N, 3) and zeta (N,), from the SPH
         neighbour lists (NeighbourSearch.noff, nnb, nlist: exact symmetric lists, same particle
-        order), rho and Omega; requires h = eta (m/rho)^(1/3) as the density pass solves."""
+        order), rho and Omega; requires h = eta (m/rho)^(1/3) as the density pass solves.
+        ``amask`` (N,): the acceleration only where amask /= 0, ``zmask``: zeta only where
+        zmask /= 0 (it must hold every neighbour of an amask particle, with fresh lists; block
+        time steps: the active particles and their halo); the other entries are 0."""
         pos = np.ascontiguousarray(pos, dtype=np.float64)
         acc = np.zeros_like(pos)
         zeta = np.zeros(pos.shape[0])
-        if pos.shape[0]:
+        n = pos.shape[0]
+        if n:
             _core.gravity_correction(pos.T, mass, h, rho, omega, noff, nnb, nlist, self.kernel.table,
-                                     self.table, self.G, acc.T, zeta)
+                                     self.table, self.G, self._mask(n, zmask), self._mask(n, amask),
+                                     acc.T, zeta)
         return acc, zeta
 
     # --- the softening law itself ---------------------------------------------------------

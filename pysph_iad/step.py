@@ -270,7 +270,8 @@ class Step:
     @property
     def geometry(self) -> Geometry:
         return Geometry(self.kernel, self.domain, self.search, self.cij, self.gradient.id,
-                        self.volume, self.xv if self.volume is not None else None, self.act)
+                        self.volume, self.xv if self.volume is not None else None, self.act,
+                        self.geo_act)
 
     # --- the phases, each usable alone (tests and benchmarks call them) -----------------
     def iad(self, state: ParticleState, filter_lists: bool = True) -> int:

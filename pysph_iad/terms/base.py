@@ -58,6 +58,9 @@ class Geometry:
     #: steps): with block steps only the active ones get new rates and a new step limit, the
     #: others keep what they hold
     act: np.ndarray | None = None
+    #: the particles whose geometry (list, h, rho, Omega) this evaluation solved (1-based
+    #: int32; None: every particle): with block steps the active ones and their halo
+    geo_act: np.ndarray | None = None
 
     def active(self, n: int) -> np.ndarray:
         if self.act is None:

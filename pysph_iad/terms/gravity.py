@@ -2,14 +2,30 @@
 (:class:`pysph_iad.gravity.Gravity`: its own octree, or the step's neighbour k-d tree with
 ``&gravity tree = 'shared'``) with the kernel softening of the SPH h, plus the
 Price & Monaghan (2007) correction that makes the adaptive softening conservative (it reads
-the step's neighbour lists, rho and Omega). Open boxes only. Writes ``state.phi``."""
+the step's neighbour lists, rho and Omega). Open boxes only. Writes ``state.phi``.
+
+On block time steps (a partial evaluation, ``geo.act`` set) the tree is built over every
+particle at its current (drifted) position and walked for the active targets only (the
+groups with no active member are skipped), as Phantom and GADGET do; the correction's zeta
+is computed for the active particles and their halo (whose lists, h, rho and Omega are
+fresh), its acceleration for the active ones. The inactive particles keep the acc and phi of
+their last evaluation: mid-block, E_pot = 0.5 sum m phi mixes potentials of different
+times; at a block's end every particle is active, so it is exact there."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from pysph_iad.gravity import Gravity
 from pysph_iad.state import ParticleState
 from pysph_iad.terms.base import Geometry, Term
+
+
+def _mask(n: int, act: np.ndarray) -> np.ndarray:
+    m = np.zeros(n, dtype=np.int32)
+    m[act - 1] = 1
+    return m
 
 
 @dataclass
@@ -27,6 +43,9 @@ class SelfGravity(Term):
                    correction=g.correction, shared_tree=g.tree == "shared")
 
     def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
+        if geo.act is not None and geo.act.size < state.n:
+            self._apply_active(state, geo)
+            return
         if self.shared_tree:   # the step's k-d tree: the state is in its order, unmoved since
             g = self.gravity.kdtree(state.pos, state.mass, state.h, geo.search)
         else:
@@ -37,3 +56,22 @@ class SelfGravity(Term):
             state.acc += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
                                                  state.omega, s.noff, s.nnb, s.nlist)[0]
         state.phi[:] = g.phi
+
+    def _apply_active(self, state: ParticleState, geo: Geometry) -> None:
+        """A partial evaluation (block steps): acc and phi of the active particles only."""
+        n = state.n
+        a = geo.act - 1
+        mask = _mask(n, geo.act)
+        if self.shared_tree:   # the step's k-d tree, refitted to the current positions
+            g = self.gravity.kdtree(state.pos, state.mass, state.h, geo.search, mask=mask)
+        else:
+            g = self.gravity.tree(state.pos, state.mass, state.h, mask=mask)
+        # the sums in the full evaluation's order (hydro + tree, then + correction): bit for bit
+        state.acc[a] += g.acc[a]
+        if self.correction:
+            s = geo.search
+            zmask = mask if geo.geo_act is None else _mask(n, geo.geo_act)
+            state.acc[a] += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
+                                                    state.omega, s.noff, s.nnb, s.nlist,
+                                                    zmask=zmask, amask=mask)[0][a]
+        state.phi[a] = g.phi[a]
