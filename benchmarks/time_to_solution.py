@@ -12,9 +12,8 @@ against Phantom's wall and CPU time when ``--phantom`` is given (a folder where
 ``phantomsetup sedov`` has been run once: each measurement re-runs it for the initial dump,
 then ``phantom sedov.in``). On a shared machine the CPU time is the steadier figure.
 
-The n = 3/2 polytrope has self-gravity, which block steps do not evaluate on active particles
-yet: the run falls back to global steps (``pysph_iad.blocksteps.unsupported``), so it has no
-row here until that exists.
+The n = 3/2 polytrope and the merger (self-gravity, the merger's braking) are measured by
+``benchmarks/time_to_solution_gravity.py``.
 """
 from __future__ import annotations
 

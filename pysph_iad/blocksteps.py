@@ -41,12 +41,13 @@ full-step v and u for all, as after a global step. In between, ``state.vel`` and
 that just closed one (``tick0 == T``) and the half-step values for the others;
 :func:`synchronised` gives the values at the current time for the diagnostics.
 
-The hydro term and self-gravity are evaluated on active particles (gravity: the tree over
-every particle at its drifted position, walked for the active targets; the softening
-correction from the active particles' and the halo's fresh lists, :mod:`pysph_iad.terms.gravity`);
-a run with conduction or an external term falls back to global steps (:func:`unsupported`),
-with a message. An inactive particle's phi is that of its last evaluation, so mid-block
-E_pot is approximate; at a block's end every particle is active and it is exact.
+The hydro term, self-gravity and the merger's braking are evaluated on active particles
+(gravity: the tree over every particle at its drifted position, walked for the active
+targets; the softening correction from the active particles' and the halo's fresh lists,
+:mod:`pysph_iad.terms.gravity`); a run with conduction or another external term falls back
+to global steps (:func:`unsupported`), with a message. An inactive particle's phi is that
+of its last evaluation, so mid-block E_pot is approximate; at a block's end every particle
+is active and it is exact.
 """
 from __future__ import annotations
 
@@ -126,14 +127,18 @@ def has_bin_state(path) -> bool:
         return "PartType0" in f and field_spec("tick1").dataset in f["PartType0"]
 
 
+#: the terms that evaluate the active particles only in a partial evaluation (hydro first)
+_ACTIVE_TERMS = ("hydro", "gravity", "braking")
+
+
 def unsupported(step: Step) -> str:
     """Why this step cannot run on block steps ('' if it can)."""
     names = [t.name for t in step.terms]
-    if names[:1] != ["hydro"] or any(n not in ("hydro", "gravity") for n in names):
-        others = [n for n in names if n not in ("hydro", "gravity")] or ["no hydro term"]
-        return (f"individual time steps need the hydro term, with self-gravity or alone (this run "
-                f"has {', '.join(others)}, which are evaluated for every particle): running on "
-                f"global steps instead")
+    if names[:1] != ["hydro"] or any(n not in _ACTIVE_TERMS for n in names):
+        others = [n for n in names if n not in _ACTIVE_TERMS] or ["no hydro term"]
+        return (f"individual time steps need the hydro term, alone or with {', '.join(_ACTIVE_TERMS[1:])} "
+                f"(this run has {', '.join(others)}, which are evaluated for every particle): "
+                f"running on global steps instead")
     grav = step.term("gravity")
     if grav is not None and getattr(grav, "correction", False) and not step.halo:
         return ("individual time steps with the softening correction of self-gravity need the "

@@ -188,3 +188,37 @@ def test_thread_count_does_not_change_gravity_on_block_steps(tmp_path: Path, tre
     assert len(np.unique(one.level)) >= 2 or np.any(one.active == 0)
     for name in ("pos", "vel", "u", "h", "acc", "phi", "level", "tick1"):
         assert np.array_equal(getattr(one, name), getattr(two, name)), name
+
+
+def test_merger_braking_on_block_steps_closes_the_energy_budget(tmp_path: Path) -> None:
+    """The merger's braking (a per-particle drag) is applied to the active particles only:
+    the tiny binary of tests/test_wd_merger.py (2 x 300 particles, k0 = 0.5, P = 1.5 s,
+    blocks of 1 s) runs on block steps (no fall-back) with 0.81x the particle updates, and
+    its energy budget e_tot - W closes at the block ends, less well than on global steps.
+    Measured: |d(e_tot - W)| at t = 1, 2, 3: 0.33%, 1.01%, 1.07% of |W| (global 0.17%,
+    0.23%, 0.26%); W 0.94% above the global run's; Lz/Lz0 at t = 3 0.7034 against 0.7081
+    (2^-0.5 = 0.7071 is the drag's exact total). Most of it is made just after t = P, where
+    k(t) drops to 0: a particle whose step opened before P keeps the drag of its last
+    evaluation over its half kick past P (a long step: up to the block's length), while the
+    driver's W (the power of the synchronised state, trapezoidal over substeps) is 0 there;
+    global steps make that error for one short step only (outputs every 0.5 s, a block end
+    at P, give the same numbers). Bounds: 2% of |W|, W within 2%."""
+    from test_wd_merger import merger_config
+    from pysph_iad.scenes.wd_merger.binary import relaxed_star
+    star = tmp_path / "star.hdf5"
+    relaxed_star(merger_config(star), log=lambda *_: None)
+    out = {}
+    for individual in (True, False):
+        cfg = merger_config(star, timestep={"individual": individual})
+        r = Run(cfg, tmp_path / str(individual), quiet=True)
+        assert r.individual == individual, r.fallback_note
+        res = r.execute()
+        d = read_diagnostics(tmp_path / str(individual) / "diagnostics.csv")
+        ends = np.abs(d["time"] - np.round(d["time"])) < 1e-9
+        out[individual] = (res, d, ends)
+    (res, d, ends), (res_g, d_g, ends_g) = out[True], out[False]
+    work, work_g = d["e_work"][-1], d_g["e_work"][-1]
+    budget = np.max(np.abs(d["e_budget"][ends] - d["e_budget"][0])) / abs(work)
+    assert work < 0 and abs(work / work_g - 1) < 0.02, (work, work_g)
+    assert budget < 2e-2, budget
+    assert res.updates < 0.9 * res_g.updates, (res.updates, res_g.updates)

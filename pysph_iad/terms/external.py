@@ -23,7 +23,9 @@ from pysph_iad.terms.base import Geometry, Term, TimestepLimit
 class Braking(Term):
     """dv/dt = -k(t) v with k(t) = k0 / (period + t) while t <= period, 0 after (eq. 23;
     the paper has k0 = 0.1). Acts on the predicted velocity, as the viscosity does. Its time
-    step limit, dt <= C / k, keeps the explicit drag stable (it is 0.1/P at most)."""
+    step limit, dt <= C / k, keeps the explicit drag stable (it is 0.1/P at most). On block
+    time steps it is applied to the active particles only (k at the substep's time), the
+    inactive ones keeping the drag of their last evaluation."""
 
     k0: float
     period: float
@@ -35,7 +37,12 @@ class Braking(Term):
 
     def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
         k = self.rate(state.time)
-        if k > 0.0:
+        if k <= 0.0:
+            return
+        if geo.act is not None and geo.act.size < state.n:   # block steps: the active ones
+            a = geo.act - 1
+            state.acc[a] -= k * state.vel_pred[a]
+        else:
             state.acc -= k * state.vel_pred
 
     def limit_timestep(self, state: ParticleState, geo: Geometry,
