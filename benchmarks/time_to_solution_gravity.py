@@ -9,7 +9,7 @@ after the other from the same relaxed star.
 The star is relaxed once (as the namelist does it) and written to ``--star`` (reused when it
 exists). Prints per mode: substeps (steps), particle updates and updates per unit simulated
 time, wall and CPU time (the CPU time is the steadier figure on a shared machine), the
-evaluation's gravity share, |dE|/E0 at the outputs (block ends: every particle synchronised)
+evaluations' and the gravity term's CPU time (and the gravity's wall time), |dE|/E0 at the outputs (block ends: every particle synchronised)
 and over every step, the end's R_s and rho_c errors against the model (the scene's
 ``measure``) and against the global run; then block / global ratios.
 
@@ -37,7 +37,7 @@ from pysph_iad import blocksteps
 from pysph_iad.driver import Run, run
 from pysph_iad.io.diagnostics import read_diagnostics
 from pysph_iad.loader import load_config
-from pysph_iad.step import set_threads
+from pysph_iad.step import Step, set_threads
 from pysph_iad.terms import gravity as gravity_term
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,24 +67,37 @@ def relaxed_star(particles: int, path: Path, threads: int) -> Path:
 
 
 class GravityClock:
-    """Wall seconds spent in the gravity term (SelfGravity.apply), patched in for a run."""
+    """Seconds spent in the gravity term (SelfGravity.apply) and in the whole force
+    evaluations (Step.compute), wall and CPU (process time: the steadier figure on a shared
+    machine, with one thread), patched in for a run."""
 
     def __init__(self) -> None:
-        self.seconds = 0.0
+        self.seconds = self.cpu = self.eval_cpu = 0.0
         self._apply = gravity_term.SelfGravity.apply
+        self._compute = Step.compute
 
     def __enter__(self) -> "GravityClock":
-        clock, apply = self, self._apply
+        clock, apply, compute = self, self._apply, self._compute
 
         def timed(term, state, geo, t):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             apply(term, state, geo, t)
             clock.seconds += time.perf_counter() - t0
+            clock.cpu += time.process_time() - c0
+
+        def timed_compute(step, *a, **kw):
+            c0 = time.process_time()
+            try:
+                return compute(step, *a, **kw)
+            finally:
+                clock.eval_cpu += time.process_time() - c0
         gravity_term.SelfGravity.apply = timed
+        Step.compute = timed_compute
         return self
 
     def __exit__(self, *exc) -> None:
         gravity_term.SelfGravity.apply = self._apply
+        Step.compute = self._compute
 
 
 def one(particles: int, individual: bool, t_end: float, dt_snap: float, star: Path,
@@ -103,7 +116,7 @@ def one(particles: int, individual: bool, t_end: float, dt_snap: float, star: Pa
     levels = np.bincount(res.state.level) if res.state.has("level") else np.zeros(0, int)
     return {"mode": "block" if individual else "global", "steps": res.steps,
             "updates": res.updates, "n": res.state.n, "wall": wall, "cpu": cpu,
-            "t_grav": g.seconds, "dE_sync": float(np.max(np.abs(de[sync]))),
+            "t_grav": g.seconds, "cpu_grav": g.cpu, "cpu_eval": g.eval_cpu, "dE_sync": float(np.max(np.abs(de[sync]))),
             "dE_end": float(de[-1]), "dE_max": float(np.max(np.abs(de))),
             "dr_s": rep["dr_s"], "drho_c": rep["drho_c"], "r_s": rep["r_s"], "rho_c": rep["rho_c"],
             "t_eval": res.t_eval, "t_book": res.t_book, "t": float(res.state.time),
@@ -171,7 +184,8 @@ def merger(individual: bool, t_end: float, dt_snap: float, threads: int, particl
     s = read_series(out / "scene_diagnostics.csv")
     levels = np.bincount(res.state.level) if res.state.has("level") else np.zeros(0, int)
     return {"mode": "block" if individual else "global", "steps": res.steps, "updates": res.updates,
-            "n": res.state.n, "wall": wall, "cpu": cpu, "t_grav": g.seconds, "t": float(res.state.time),
+            "n": res.state.n, "wall": wall, "cpu": cpu, "t_grav": g.seconds, "cpu_grav": g.cpu,
+            "cpu_eval": g.eval_cpu, "t": float(res.state.time),
             "work": work, "budget_sync": float(np.max(np.abs(budget[sync]))) / abs(d["e_tot"][0]),
             "budget_max": float(np.max(np.abs(budget))) / abs(d["e_tot"][0]),
             "separation_rs": float(s["separation_rs"][-1]), "lz_lz0": float(s["lz_lz0"][-1]),
@@ -179,22 +193,35 @@ def merger(individual: bool, t_end: float, dt_snap: float, threads: int, particl
             "levels": {int(k): int(c) for k, c in enumerate(levels) if c}}
 
 
+def warm_up(cfg, threads: int) -> None:
+    """Two steps of a run first (imports, the first calls into the library, the scene's
+    model), so that the first timed run does not pay them."""
+    run(cfg, output_dir=Path(tempfile.mkdtemp(prefix="ttsg_warm_")), quiet=True, threads=threads,
+        max_steps=2)
+
+
 def main_merger(args) -> None:
     star = args.star or Path(tempfile.gettempdir()) / f"ttsg_merger_star{args.particles}.hdf5"
+    from pysph_iad.shipped import shipped_namelist
+    warm_up(load_config(shipped_namelist("wd_merger.nml"),
+                        {"wd_merger": {"particles": args.particles, "relaxed_star": str(star)},
+                         "output": {"plots": False}}), args.threads)
     rows = []
     for individual in (True, False):
         r = merger(individual, args.t_end, args.dt_snap, args.threads, args.particles, star)
         rows.append(r)
         print(f"merger N={r['n']} to t={r['t']:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
               f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / r['t']:.2f} N per s)  "
-              f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s  gravity {r['t_grav']:5.1f} s  braking work "
+              f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s (evaluations {r['cpu_eval']:.1f}, gravity "
+              f"{r['cpu_grav']:.1f}; gravity wall {r['t_grav']:.1f} s)  braking work "
               f"{r['work']:.4e}  |d(E - W)|/|E0| at the outputs {r['budget_sync']:.2e} (max {r['budget_max']:.2e})  "
               f"d12/R_s {r['separation_rs']:.4f}  Lz/Lz0 {r['lz_lz0']:.5f}"
               + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
                  if r["mode"] == "block" else ""), flush=True)
     b, g = rows
     print(f"  block / global: updates {b['updates'] / g['updates']:.3f}, wall {b['wall'] / g['wall']:.2f}, "
-          f"cpu {b['cpu'] / g['cpu']:.2f}, gravity {b['t_grav'] / max(g['t_grav'], 1e-9):.2f}; work "
+          f"cpu {b['cpu'] / g['cpu']:.2f}, evaluations' cpu {b['cpu_eval'] / g['cpu_eval']:.2f}, gravity cpu "
+          f"{b['cpu_grav'] / max(g['cpu_grav'], 1e-9):.2f}; work "
           f"{b['work'] / g['work'] - 1:+.2e}, d12 {b['separation_rs'] / g['separation_rs'] - 1:+.2e}, "
           f"Lz {b['lz_lz0'] / g['lz_lz0'] - 1:+.2e} relative to global")
 
@@ -221,6 +248,7 @@ def main() -> None:
     t0 = time.perf_counter()
     relaxed_star(args.particles, star, args.threads)
     print(f"relaxed star {star} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    warm_up(config(args.particles, True, args.t_end, args.dt_snap, star), args.threads)
     extra = {}
     if args.signal:
         extra["signal"] = args.signal
@@ -233,14 +261,15 @@ def main() -> None:
         dur = r["t"]
         print(f"polytrope N={r['n']} to t={dur:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
               f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / dur:.2f} N per s)  "
-              f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s  gravity {r['t_grav']:5.1f} s  "
-              f"|dE|/E0 at the outputs {r['dE_sync']:.2e} (end {r['dE_end']:+.2e}, max {r['dE_max']:.2e})  "
+              f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s (evaluations {r['cpu_eval']:.1f}, gravity "
+              f"{r['cpu_grav']:.1f}; gravity wall {r['t_grav']:.1f} s)  |dE|/E0 at the outputs {r['dE_sync']:.2e} (end {r['dE_end']:+.2e}, max {r['dE_max']:.2e})  "
               f"dR_s/R_s {r['dr_s']:+.4f}  drho_c/rho_c {r['drho_c']:+.4f}"
               + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
                  if r["mode"] == "block" else ""), flush=True)
     b, g = rows
     print(f"  block / global: updates {b['updates'] / g['updates']:.3f}, wall {b['wall'] / g['wall']:.2f}, "
-          f"cpu {b['cpu'] / g['cpu']:.2f}, gravity {b['t_grav'] / max(g['t_grav'], 1e-9):.2f}; R_s "
+          f"cpu {b['cpu'] / g['cpu']:.2f}, evaluations' cpu {b['cpu_eval'] / g['cpu_eval']:.2f}, gravity cpu "
+          f"{b['cpu_grav'] / max(g['cpu_grav'], 1e-9):.2f}; R_s "
           f"{b['r_s'] / g['r_s'] - 1:+.2e}, rho_c {b['rho_c'] / g['rho_c'] - 1:+.2e} relative to global")
     if args.epot:
         epot_check(args.particles, args.dt_snap, star, args.threads)
