@@ -101,7 +101,8 @@ class SphConfig:
         "no memory of the last step, as SPH-EXA's m/rho0; one more density solve) or "
         "'initial_volume_power' (X = (m/rho_std)^p of the particle's first evaluation, then "
         "constant like its mass: the equations are those of a fixed Lagrangian, so with crossed "
-        "weights and kernel gradients the entropy is conserved).")
+        "weights and kernel gradients the entropy is conserved; a relaxed star's X follows the "
+        "volumes through the relaxation, as 'volume_power', and is frozen at the relaxed state).")
     volume_exponent: float = param(0.7, min=0, max=1,
         doc="Exponent p of volume_estimator = 'volume_power', 'sph_volume_power' or "
         "'initial_volume_power' (0: X = 1; 1: X = the last volume, or the standard one).")

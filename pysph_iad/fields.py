@@ -199,7 +199,8 @@ VOLUME_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
           "next evaluation's estimator X = V^p)"),
     Field("volume_x", np.float64, _S, "restart", "VolumeEstimators", "length^(3p)", kept=True,
           doc="estimator X of volume_estimator = 'initial_volume_power' (generalised volumes): "
-          "(m/rho_std)^p of the particle's first evaluation, then a per-particle constant"),
+          "(m/rho_std)^p of the particle's first evaluation (a relaxed star: the relaxation's "
+          "last X), then a per-particle constant"),
 ))
 #: The block (individual) time steps' bookkeeping (``&timestep individual``): a run carries
 #: them only then. A particle's current step runs from tick ``tick0`` to ``tick1`` of the

@@ -230,3 +230,41 @@ def test_study_writes_table2_and_figures(tmp_path: Path) -> None:
     again = study(tmp_path, stars=(1.5,), schemes=("iad0",), particles=400, quick=True,
                   reuse=True, fraction=0.01, relax="tangential", log=lambda *_: None)
     assert again["results"][0]["reused"]
+
+
+def test_initial_volume_estimator_is_set_by_the_relaxed_star(tmp_path: Path) -> None:
+    """``volume_estimator = 'initial_volume_power'``: X follows the volumes through the
+    relaxation (the relaxed star is volume_power's, bit for bit) and is frozen at the X of
+    the relaxed star's last evaluation, not at the random placement's: the first free
+    evaluation keeps it and finds the relaxation's own density; relaxed_star.hdf5 carries it."""
+    def cfg_of(estimator: str):
+        return load_config(N25, {
+            "polytrope": {"particles": 600, "relax_tol": 1.0, "relax_free_tol": 1.0},
+            "sph": {"scheme": "std", "volume": "generalised", "volume_weights": "crossed",
+                    "volume_estimator": estimator},
+            "output": {"plots": False, "progress_every": 10000}})
+    cfg = cfg_of("initial_volume_power")
+    placed = pt.place(cfg, pt.model(cfg))
+    first = placed.copy()                      # what the placement's first evaluation sets
+    Step.from_config(cfg).compute(first)
+    quiet = lambda *_: None                                       # noqa: E731
+    st, info = pt.relax_star(cfg, placed.copy(), log=quiet)
+    follow, _ = pt.relax_star(cfg_of("volume_power"), placed.copy(), log=quiet)
+    assert info["RelaxSteps"] == info["RelaxFreeSteps"] == 5      # converged at the 6th: the
+    assert np.array_equal(st.pos, follow.pos)                      # last evaluation's positions
+    assert np.array_equal(st.volume, follow.volume)
+    by_id = lambda s, a: a[np.argsort(s.ids)]                      # noqa: E731
+    x = by_id(st, st.volume_x)
+    assert np.all(x > 0)
+    moved = np.abs(np.log(x / by_id(first, first.volume_x)))
+    assert np.median(moved) > 1e-3            # not the placement's X any more
+    free = st.copy()
+    Step.from_config(cfg).compute(free)       # the first free evaluation: X kept...
+    assert np.array_equal(by_id(free, free.volume_x), x)
+    # ...and the relaxed equilibrium's density (the relaxation's last evaluation, same X)
+    np.testing.assert_allclose(by_id(free, free.rho), by_id(st, st.rho), rtol=1e-6)
+    # the relaxed-star file carries X to a later run
+    pt.setup(cfg, tmp_path)
+    again = pt.setup(dataclasses.replace(cfg, scene=dataclasses.replace(
+        cfg.scene, relaxed_star=str(tmp_path / pt.RELAXED_NAME))))
+    assert np.array_equal(by_id(again, again.volume_x), x)

@@ -69,9 +69,21 @@ def place(cfg: Config, star: Polytrope) -> ParticleState:
 
 def _step_accelerations(step):
     """accelerations(state) for :func:`relax`: the step puts the particles in tree order, so
-    it works on a copy and the results are mapped back by particle id (ids 1..N)."""
+    it works on a copy and the results are mapped back by particle id (ids 1..N).
+
+    With ``volume_estimator = 'initial_volume_power'`` X is a particle constant of the free
+    evolution, set when it starts: through the relaxation it follows the volumes as
+    ``volume_power`` does (``volume_x`` cleared before each evaluation, so the step takes
+    X = V^p from the last evaluation's volumes, or from the standard pass at the first), and
+    the relaxed star keeps the X of its last evaluation (``volume_x``, in relaxed_star.hdf5
+    too): the free evolution starts in the relaxed equilibrium, not with the random
+    placement's X."""
+    follow = step.volume is not None and step.volume.estimator == "initial_volume_power"
+
     def acc(st: ParticleState) -> np.ndarray:
         tmp = st.copy()
+        if follow and tmp.has("volume_x"):
+            tmp.volume_x[:] = 0.0
         step.compute(tmp)
         where = tmp.ids - 1
         out = np.empty_like(tmp.acc)
