@@ -9,6 +9,10 @@ n = 5/2 polytrope with generalised volumes; the README's figures come from it).
     # a finished run's snapshots: spread of ln A within radial deciles, and whether the
     # particles with more entropy than their shell move out (buoyancy sorting)
     .venv/bin/python scripts/star_entropy.py sorting RUN_DIR
+    # the scheme's pressure work du/dt against the adiabatic one, (P/rho) d ln rho/dt of its
+    # own density (central drift): by decile, and the energy an adiabatic energy equation
+    # (du/dt of the density) would gain per second against the momentum equation's work
+    .venv/bin/python scripts/star_entropy.py work SNAPSHOT NAMELIST [--set ...]
 
 The namelist is the run's (its &sph, &eos, &viscosity, &gravity are used; ``--set`` overrides
 keys, e.g. ``--set viscosity.alpha=0 --set sph.volume_weights=crossed``).
@@ -73,6 +77,37 @@ def rates(args) -> None:
     print("median rate ", " ".join(f"{np.median(rate[i]):+8.1e}" for i in q))
     print("mean |rate| ", " ".join(f"{np.mean(np.abs(rate[i])):8.1e}" for i in q))
     print("mean |du/u| ", " ".join(f"{np.mean(np.abs(base.dudt[o][i] / base.u[o][i])):8.1e}" for i in q))
+
+
+def work(args) -> None:
+    from pysph_iad.io.snapshot import read_snapshot
+    cfg = _config(args.namelist, args.set)
+    s0, _ = read_snapshot(args.snapshot)
+    base = s0.copy()
+    o = _evaluate(cfg, base)
+    vrms = float(np.sqrt(np.mean(np.sum(s0.vel ** 2, axis=1))))
+    eps = 2e-3 * float(np.median(s0.h)) / max(vrms, 1e-300)
+    lnrho = []
+    for sign in (1.0, -1.0):
+        d = s0.copy()
+        d.pos = d.pos + sign * eps * d.vel
+        od = _evaluate(cfg, d)
+        lnrho.append(np.log(d.rho[od]))
+    dlnrho = (lnrho[0] - lnrho[1]) / (2.0 * eps)
+    m, u, dudt = base.mass[o], base.u[o], base.dudt[o]
+    ad = base.pressure[o] / base.rho[o] * dlnrho          # du/dt of an adiabatic change
+    r, q = _deciles(base, o)
+    big = np.abs(ad) > 0.1 * np.median(np.abs(ad))
+    print(f"drift {eps:.3g} s along v (rms {vrms:.3g}); by radial decile:")
+    print("r/R_out             ", " ".join(f"{r[i].mean() / r.max():8.3f}" for i in q))
+    print("sum m du / sum m du_ad", " ".join(f"{np.sum(m[i] * dudt[i]) / np.sum(m[i] * ad[i]):+8.3f}" for i in q))
+    print("median du/du_ad     ", " ".join(f"{np.median((dudt / ad)[i][big[i]]):+8.3f}" for i in q))
+    print("mean |du-du_ad|/u   ", " ".join(f"{np.mean(np.abs(dudt[i] - ad[i]) / u[i]):8.1e}" for i in q))
+    eint = float(np.sum(m * u))
+    w, wad = float(np.sum(m * dudt)), float(np.sum(m * ad))
+    print(f"pressure work sum m du/dt {w / eint:+.3e} E_int/s (= -sum m v.a_hydro), adiabatic "
+          f"{wad / eint:+.3e}: an adiabatic energy equation would change E by {(wad - w) / eint:+.3e} "
+          f"E_int/s, sum m |du - du_ad| {np.sum(m * np.abs(dudt - ad)) / eint:.3e} E_int/s")
 
 
 def scatter(args) -> None:
@@ -140,10 +175,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("namelist")
     p.add_argument("t_end", type=float)
     p.add_argument("--set", action="append", default=[])
+    p = sub.add_parser("work")
+    p.add_argument("snapshot")
+    p.add_argument("namelist")
+    p.add_argument("--set", action="append", default=[])
     p = sub.add_parser("sorting")
     p.add_argument("run_dir")
     args = ap.parse_args(argv)
-    {"rates": rates, "scatter": scatter, "sorting": sorting}[args.cmd](args)
+    {"rates": rates, "scatter": scatter, "sorting": sorting, "work": work}[args.cmd](args)
     return 0
 
 
