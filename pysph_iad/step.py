@@ -159,8 +159,9 @@ class _KeptGeometry:
 
 #: block steps' substeps refit the tree of the block's last build to the current positions
 #: and build it again only when the leaves' padded box volumes (what the neighbour walk
-#: scans) have grown by this factor since (``NeighbourSearch.refit``): a build and the
-#: state's permutation cost 1.5-2x a refit's walk penalty at 1.25 (README "Time to solution")
+#: scans) have grown by this factor since (``NeighbourSearch.refit``); at 1.25 the 32^3 Sedov
+#: builds once per block and its tree time falls from 3.0 to 0.06 s, of which the looser
+#: leaves' walks take part back (README "Time to solution"; the factor itself not tuned)
 TREE_GROW = 1.25
 
 _GEOMETRY_FIELDS = ("rho", "h", "omega", "nneigh", "iad_fallback")
