@@ -85,8 +85,8 @@ subroutine kernel_interp(m, v, ntab, tab, w, dw)
 end subroutine kernel_interp
 
 subroutine tree_capacity(n, leafsize, maxnode)
-  ! The node capacity build_tree needs for n particles with this leafsize (exact for distinct
-  ! positions; coincident ones make fewer nodes): size the node arrays with it.
+  ! The node count build_tree makes for n particles with this leafsize (exact: the partition
+  ! depends on n and leafsize alone): size the node arrays with it.
   use sph_tree, only: capacity => tree_capacity
   implicit none
   integer, intent(in) :: n, leafsize
@@ -108,7 +108,7 @@ subroutine build_tree(n, ndim, pos, leafsize, maxnode, order, node_lo, node_hi, 
 end subroutine build_tree
 
 subroutine tree_ranges(n, leafsize, maxnode, node_start, node_end, node_child, nnode, ierr)
-  ! the partition build_tree makes of n distinct particles (sph_tree's tree_ranges)
+  ! the partition build_tree makes of n particles (sph_tree's tree_ranges)
   use sph_tree, only: ranges => tree_ranges
   implicit none
   integer, intent(in) :: n, leafsize, maxnode

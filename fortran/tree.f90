@@ -78,7 +78,9 @@ contains
   end function tree_capacity
 
   !> Build the tree over pos(:, 1:n). On return order(1:n) is the tree order (1-based), and
-  !> nodes 1..nnode describe ranges of that order. ierr = 1 if maxnode is too small.
+  !> nodes 1..nnode describe ranges of that order. The partition is tree_ranges' (it depends
+  !> on n and leafsize alone); each node, parents first, is split at its middle along its
+  !> box's longest axis by a partial sort of its range. ierr = 1 if maxnode is too small.
   subroutine tree_build(n, ndim, pos, leafsize, maxnode, order, node_lo, node_hi, node_start, &
                         node_end, node_child, nnode, ierr)
     integer, intent(in) :: n, ndim, leafsize, maxnode
@@ -86,21 +88,16 @@ contains
     integer, intent(out) :: order(n), node_start(maxnode), node_end(maxnode)
     integer, intent(out) :: node_child(2, maxnode), nnode, ierr
     real(dp), intent(out) :: node_lo(3, maxnode), node_hi(3, maxnode)
-    integer :: stack(stack_size), top, nd, i, axis, mid, s, e
+    integer :: nd, i, axis, s, e
     real(dp) :: lo(3), hi(3)
 
-    ierr = 0
+    call tree_ranges(n, leafsize, maxnode, node_start, node_end, node_child, nnode, ierr)
+    if (ierr /= 0) return
     do i = 1, n
       order(i) = i
     end do
-    nnode = 1
-    node_start(1) = 1
-    node_end(1) = n
-    top = 1
-    stack(1) = 1
-    do while (top > 0)
-      nd = stack(top)
-      top = top - 1
+    ! a node's range is final once its parent (a smaller id) has been split
+    do nd = 1, nnode
       s = node_start(nd)
       e = node_end(nd)
       lo = pos(:, order(s))
@@ -111,27 +108,9 @@ contains
       end do
       node_lo(:, nd) = lo
       node_hi(:, nd) = hi
-      node_child(:, nd) = 0
-      if (e - s + 1 <= leafsize) cycle
+      if (node_child(1, nd) == 0) cycle
       axis = maxloc(hi(1:ndim) - lo(1:ndim), dim=1)
-      if (hi(axis) <= lo(axis)) cycle        ! coincident particles: cannot split
-      if (nnode + 2 > maxnode .or. top + 2 > stack_size) then
-        ierr = 1
-        return
-      end if
-      mid = (s + e)/2
-      call select_kth(n, pos, axis, order, s, e, mid)
-      node_child(1, nd) = nnode + 1
-      node_child(2, nd) = nnode + 2
-      node_start(nnode + 1) = s
-      node_end(nnode + 1) = mid
-      node_start(nnode + 2) = mid + 1
-      node_end(nnode + 2) = e
-      ! push the right child first so the left one is split next (depth first)
-      stack(top + 1) = nnode + 2
-      stack(top + 2) = nnode + 1
-      top = top + 2
-      nnode = nnode + 2
+      call select_kth(n, pos, axis, order, s, e, node_end(node_child(1, nd)))
     end do
   end subroutine tree_build
 
@@ -169,11 +148,11 @@ contains
     end do
   end subroutine select_kth
 
-  !> The partition tree_build makes of n particles when no node stops early for coincident
-  !> particles: node ranges and children only (the ranges depend on n and leafsize alone,
-  !> split at the middle, in the same depth-first order). With the particles in the order of
-  !> that build it is the build's tree, so a restarted run refits the tree of the run it
-  !> continues. ierr = 1 if maxnode or the stack is too small.
+  !> The partition of tree_build: node ranges and children only, which depend on n and
+  !> leafsize alone (ranges of more than leafsize split at the middle, ids in depth-first
+  !> order, children after their parent). With the particles in the order of a build it is
+  !> that build's tree, so a restarted run refits the tree of the run it continues.
+  !> ierr = 1 if maxnode or the stack is too small.
   subroutine tree_ranges(n, leafsize, maxnode, node_start, node_end, node_child, nnode, ierr)
     integer, intent(in) :: n, leafsize, maxnode
     integer, intent(out) :: node_start(maxnode), node_end(maxnode), node_child(2, maxnode)
@@ -191,7 +170,7 @@ contains
       s = node_start(nd)
       e = node_end(nd)
       node_child(:, nd) = 0
-      if (e - s + 1 <= leafsize) cycle
+      if (e - s + 1 <= max(leafsize, 1)) cycle
       if (nnode + 2 > maxnode .or. top + 2 > stack_size) then
         ierr = 1
         return

@@ -117,7 +117,7 @@ class NeighbourSearch:
                                        self.node_lo, self.node_hi, self.node_start, self.node_end,
                                        self.node_child)
         if ierr:
-            raise RuntimeFailure("tree build ran out of nodes or stack (coincident particles?)")
+            raise RuntimeFailure("tree build ran out of nodes or stack")
         self.nnode = int(nnode)
         perm = self.order - 1
         self.walk_counts = np.ascontiguousarray(self.walk_counts[perm])
@@ -132,11 +132,8 @@ class NeighbourSearch:
         (each leaf's count times its box widened by ``pad`` on every side, ``pad`` as at the
         last build: what a walk from the leaf scans) exceed ``grow`` times their value right
         after the build, build again. Returns True if it refitted, False if it built a new
-        tree (the state then permuted, as :meth:`sort`). A tree in which a node stopped early
-        for coincident particles is built again each time (its partition is not the one
-        :meth:`restore` can replay)."""
-        if (not rebuild and self.tree_cost0 > 0.0 and self._n == state.n
-                and self.nnode == self.maxnode):
+        tree (the state then permuted, as :meth:`sort`)."""
+        if not rebuild and self.tree_cost0 > 0.0 and self._n == state.n:
             if self._refit(state) <= grow * self.tree_cost0:
                 self.refits += 1
                 return True
@@ -295,6 +292,6 @@ class NeighbourSearch:
 
 
 def tree_capacity(n: int, leafsize: int = LEAFSIZE) -> int:
-    """Nodes the tree of n particles needs (the exact count for distinct positions, computed
-    by the Fortran from the median-split rule; coincident particles only make fewer)."""
+    """Nodes the tree of n particles has (exact: the partition depends on n and the leaf size
+    alone; computed by the Fortran from the median-split rule)."""
     return int(_core.tree_capacity(n, leafsize))

@@ -104,3 +104,29 @@ def test_mixed_periodicity_per_axis_equals_brute_force() -> None:
     # a particle near the open y faces has fewer neighbours than one in the middle
     edge = np.abs(state.pos[:, 1]) > 0.45
     assert state.nneigh[edge].mean() < state.nneigh[~edge].mean()
+
+
+@pytest.mark.parametrize("n", [1, 17, 1000])
+def test_tree_partition_depends_on_n_alone(n: int) -> None:
+    """The build's partition (node ranges and children) is tree_ranges', whatever the
+    positions, coincident particles included: what lets a block-step restart replay the tree
+    (NeighbourSearch.restore). Every node's box holds its particles."""
+    from pysph_iad import _core
+    from pysph_iad.neighbours import LEAFSIZE, tree_capacity
+    rng = np.random.default_rng(n)
+    maxnode = tree_capacity(n, LEAFSIZE)
+    ranges = [np.zeros(maxnode, np.int32), np.zeros(maxnode, np.int32), np.zeros((maxnode, 2), np.int32).T]
+    nr, ierr = _core.tree_ranges(n, LEAFSIZE, *ranges)
+    assert ierr == 0 and nr == maxnode
+    for pos in (rng.random((n, 3)), np.zeros((n, 3)), np.repeat(rng.random((1, 3)), n, axis=0)):
+        order = np.zeros(n, np.int32)
+        lo, hi = np.zeros((maxnode, 3)).T, np.zeros((maxnode, 3)).T
+        st, en, ch = np.zeros(maxnode, np.int32), np.zeros(maxnode, np.int32), np.zeros((maxnode, 2), np.int32).T
+        nnode, ierr = _core.build_tree(3, pos.T, LEAFSIZE, order, lo, hi, st, en, ch)
+        assert ierr == 0 and nnode == maxnode
+        assert np.array_equal(st, ranges[0]) and np.array_equal(en, ranges[1]) and np.array_equal(ch, ranges[2])
+        assert sorted(order) == list(range(1, n + 1))
+        p = pos[order - 1]
+        for k in range(nnode):
+            seg = p[st[k] - 1:en[k]]
+            assert np.all(seg >= lo[:, k]) and np.all(seg <= hi[:, k])
