@@ -131,12 +131,9 @@ def epot_check(particles: int, dt_snap: float, star: Path, threads: int) -> None
     step = r.step
     grav = step.term("gravity")
     state = r.scene.setup(cfg, r.outdir)
-    state.ensure_fields(blocksteps.BLOCK_FIELDS)
-    step.compute(state)
-    blocksteps.initialise(state, step)
+    block = blocksteps.begin(state, step, dt_snap)
     from pysph_iad.io.diagnostics import energies
     e0 = energies(state)["e_tot"]
-    block = blocksteps.start_block(state, 0.0, dt_snap)
     worst, t_sub, t_full, k, at = 0.0, 0.0, 0.0, 0, (0.0, 0)
     while not block.done:
         t0 = time.perf_counter()

@@ -198,6 +198,17 @@ def start_block(state: ParticleState, t_start: float, length: float) -> Block:
     return Block(float(t_start), float(length), 0)
 
 
+def begin(state: ParticleState, step: Step, length: float) -> Block:
+    """A state put on block steps from its time: the bin fields, a full evaluation, every
+    particle's step limit with the limiter (:func:`initialise`) and a block of ``length``
+    (the driver does the same steps around its restarts and outputs; tests and benchmarks
+    that drive :func:`block_substep` themselves start with this)."""
+    state.ensure_fields(BLOCK_FIELDS)
+    step.compute(state)
+    initialise(state, step)
+    return start_block(state, state.time, length)
+
+
 @contextmanager
 def synchronised(state: ParticleState, block: Block | None):
     """Within it, the state's v and u are every particle's values at the current time (the

@@ -124,3 +124,51 @@ def other_threads_cpu() -> float | None:
             continue
         ticks += int(fields[11]) + int(fields[12])   # utime + stime (stat fields 14, 15)
     return ticks / os.sysconf("SC_CLK_TCK")
+
+
+def substep_with_its_input(state: ParticleState, step: Step, block):
+    """One ``blocksteps.block_substep``, and a copy of the state its partial evaluation was
+    given (drifted and predicted): a full evaluation of that copy is the reference the
+    block-step tests compare the active particles and the halo with. Returns
+    (substep's result tuple, the copy)."""
+    from pysph_iad import blocksteps
+    compute = step.compute
+    seen: dict[str, ParticleState] = {}
+
+    def keep(st, predicted=False, partial=False, **kw):
+        if partial:
+            seen["state"] = st.copy()
+        return compute(st, predicted=predicted, partial=partial, **kw)
+    step.compute = keep
+    try:
+        out = blocksteps.block_substep(state, step, block)
+    finally:
+        del step.compute          # the class's method again
+    return out, seen["state"]
+
+
+def positions_of(ids: np.ndarray):
+    """idx -> the positions in an array ordered by ``ids`` of the particles whose ids are
+    given (states in different tree orders compared particle by particle)."""
+    order = np.argsort(ids)
+    return lambda other_ids: order[np.searchsorted(ids[order], other_ids)]
+
+
+def restart_inside_a_block_matches(cfg: Config, tmp_path, first: int, total: int,
+                                   names: tuple[str, ...]) -> None:
+    """A block-step run stopped after ``first`` substeps (inside a block) and restarted from
+    its snapshot ends, after ``total``, bit for bit where the uninterrupted run does."""
+    from pysph_iad import blocksteps
+    from pysph_iad.driver import run
+    from pysph_iad.io.snapshot import read_snapshot
+    full = run(cfg, output_dir=tmp_path / "full", quiet=True, threads=2, max_steps=total)
+    part = run(cfg, output_dir=tmp_path / "part", quiet=True, threads=2, max_steps=first)
+    snap = part.snapshots[-1]
+    _, meta = read_snapshot(snap)
+    assert 0 < int(meta.meta["BlockTick"]) < blocksteps.TICKS      # stopped inside a block
+    rest = run(cfg, output_dir=tmp_path / "part", restart=snap, quiet=True, threads=2,
+               max_steps=total - first)
+    a, b = full.state, rest.state
+    for name in names:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.time == b.time and a.step == b.step

@@ -16,6 +16,7 @@ from pysph_iad.io.snapshot import read_snapshot
 from pysph_iad.loader import config_from_text
 from pysph_iad.scenes.sedov import measure
 
+from helpers import positions_of, restart_inside_a_block_matches, substep_with_its_input
 from sedov_runs import sedov_text
 
 
@@ -90,10 +91,7 @@ def test_limiter_wakes_the_neighbours_of_an_arriving_shock() -> None:
     cfg = _cfg(12, True)
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="blocks_wake_")), quiet=True)
     state = r.scene.setup(cfg, r.outdir)
-    state.ensure_fields(blocksteps.BLOCK_FIELDS)
-    r.step.compute(state)
-    blocksteps.initialise(state, r.step)
-    block = blocksteps.start_block(state, 0.0, 0.05)
+    block = blocksteps.begin(state, r.step, 0.05)
     assert state.level.min() == 0 and state.level.max() >= 4   # cold halo on the block's step
     woken = 0
     for _ in range(12):
@@ -115,33 +113,19 @@ def test_halo_gives_the_active_particles_the_rates_of_a_full_evaluation() -> Non
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="blocks_halo_")), quiet=True)
     step = r.step
     state = r.scene.setup(cfg, r.outdir)
-    state.ensure_fields(blocksteps.BLOCK_FIELDS)
-    step.compute(state)
-    blocksteps.initialise(state, step)
-    block = blocksteps.start_block(state, 0.0, 0.05)
-    compute = step.compute
-    before = {}
-
-    def keep(st, predicted=False, partial=False, **kw):
-        if partial:
-            before["state"] = st.copy()
-        return compute(st, predicted=predicted, partial=partial, **kw)
-
+    block = blocksteps.begin(state, step, 0.05)
     halos = 0
     for _ in range(8):
-        step.compute = keep
-        state, _, _, _ = blocksteps.block_substep(state, step, block)
-        step.compute = compute
+        (state, _, _, _), full = substep_with_its_input(state, step, block)
         act = np.flatnonzero(state.active)
         a, b = blocksteps._pairs(step, state.n)
         read = np.unique(b[state.active[a] != 0])
         halo = np.setdiff1d(read, act)
         assert np.isin(read, step.geo_act - 1).all()       # every neighbour read was solved
         halos += halo.size
-        full = before["state"]
-        compute(full, predicted=True)                       # the same state, every particle
-        order = np.argsort(full.ids)
-        at = lambda idx: order[np.searchsorted(full.ids[order], state.ids[idx])]  # noqa: E731
+        step.compute(full, predicted=True)                  # the same state, every particle
+        where = positions_of(full.ids)
+        at = lambda idx: where(state.ids[idx])  # noqa: E731
         for name in ("h", "rho", "omega"):
             assert np.array_equal(getattr(state, name)[halo], getattr(full, name)[at(halo)]), name
         c_full = full.cij[at(halo)]
@@ -155,16 +139,8 @@ def test_halo_gives_the_active_particles_the_rates_of_a_full_evaluation() -> Non
 
 def test_restart_mid_block_is_bit_exact(tmp_path: Path) -> None:
     cfg = _cfg(10, True)
-    full = run(cfg, output_dir=tmp_path / "full", quiet=True, threads=2, max_steps=14)
-    part = run(cfg, output_dir=tmp_path / "part", quiet=True, threads=2, max_steps=6)
-    snap = part.snapshots[-1]
-    state, meta = read_snapshot(snap)
-    assert 0 < int(meta.meta["BlockTick"]) < blocksteps.TICKS      # stopped inside a block
-    rest = run(cfg, output_dir=tmp_path / "part", restart=snap, quiet=True, threads=2, max_steps=8)
-    a, b = full.state, rest.state
-    for name in ("pos", "vel", "u", "h", "rho", "acc", "dudt", "tick0", "tick1", "level", "dt_limit", "cij"):
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert a.time == b.time and a.step == b.step
+    restart_inside_a_block_matches(cfg, tmp_path, 6, 14, ("pos", "vel", "u", "h", "rho", "acc", "dudt",
+                                                          "tick0", "tick1", "level", "dt_limit", "cij"))
 
 
 def test_a_global_step_snapshot_restarts_on_block_steps(tmp_path: Path) -> None:

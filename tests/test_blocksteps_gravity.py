@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import positions_of, restart_inside_a_block_matches, substep_with_its_input
 from pysph_iad import blocksteps
 from pysph_iad.driver import Run, run
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
-from pysph_iad.io.snapshot import read_snapshot
 from pysph_iad.loader import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,36 +56,21 @@ def test_active_only_gravity_equals_the_full_evaluation(tree: str) -> None:
     step = r.step
     grav = step.term("gravity")
     state = r.scene.setup(cfg, r.outdir)
-    state.ensure_fields(blocksteps.BLOCK_FIELDS)
-    step.compute(state)
-    blocksteps.initialise(state, step)
-    block = blocksteps.start_block(state, 0.0, 1.0)
+    block = blocksteps.begin(state, step, 1.0)
     # a spread of levels (the star's own is ~2): halve the limits of a random third
     pick = np.random.default_rng(3).random(state.n) < 0.33
     state.level[pick] += 2
     state.tick1[:] = blocksteps._steplen(state.level)
-    compute = step.compute
-    seen = {}
-
-    def keep(st, predicted=False, partial=False, **kw):
-        if partial:
-            seen["state"] = st.copy()
-        return compute(st, predicted=predicted, partial=partial, **kw)
-
     checked = 0
     for _ in range(5):
         phi_before = state.phi.copy()
         ids_before = state.ids.copy()
-        step.compute = keep
-        state, _, _, nact = blocksteps.block_substep(state, step, block)
-        step.compute = compute
+        (state, _, _, nact), full = substep_with_its_input(state, step, block)
         act = np.flatnonzero(state.active)
         if act.size == state.n:
             continue
         checked += 1
-        full = seen["state"]
-        order = np.argsort(full.ids)
-        at = lambda idx: order[np.searchsorted(full.ids[order], state.ids[idx])]  # noqa: E731
+        at = lambda idx: positions_of(full.ids)(state.ids[idx])  # noqa: E731
         # the tree term alone, walked for the active targets, on the same state
         mask = np.zeros(full.n, dtype=np.int32)
         mask[at(act)] = 1
@@ -101,16 +86,14 @@ def test_active_only_gravity_equals_the_full_evaluation(tree: str) -> None:
         assert np.array_equal(g_act.acc[on], g_all.acc[on]) and np.array_equal(g_act.phi[on], g_all.phi[on])
         assert np.all(g_act.acc[~on] == 7.0) and np.all(g_act.phi[~on] == 7.0)   # untouched
         # the evaluation: the active particles' phi is the full one's, their acc to rounding
-        compute(full, predicted=True)                       # (puts it in its tree order)
-        order = np.argsort(full.ids)
+        step.compute(full, predicted=True)                  # (puts it in its tree order)
         dphi = np.max(np.abs(state.phi[act] - full.phi[at(act)])) / np.max(np.abs(full.phi))
         acc = full.acc[at(act)]
         assert dphi < 1e-12, dphi
         assert np.max(np.abs(state.acc[act] - acc)) < 1e-10 * np.max(np.abs(acc))
         # the inactive particles keep the phi of their last evaluation
         ina = np.flatnonzero(~state.active.astype(bool))
-        prev = np.argsort(ids_before)
-        was = prev[np.searchsorted(ids_before[prev], state.ids[ina])]
+        was = positions_of(ids_before)(state.ids[ina])
         assert np.array_equal(state.phi[ina], phi_before[was])
     assert checked >= 2
 
@@ -168,16 +151,8 @@ def test_polytrope_on_block_steps_conserves_energy_and_matches_global_steps() ->
 
 def test_gravity_run_restarts_mid_block_bit_exactly(tmp_path: Path) -> None:
     cfg = _cfg(600, True, t_end=1.0, dt_snap=1.0)
-    full = run(cfg, output_dir=tmp_path / "full", quiet=True, threads=2, max_steps=12)
-    part = run(cfg, output_dir=tmp_path / "part", quiet=True, threads=2, max_steps=5)
-    snap = part.snapshots[-1]
-    _, meta = read_snapshot(snap)
-    assert 0 < int(meta.meta["BlockTick"]) < blocksteps.TICKS      # stopped inside a block
-    rest = run(cfg, output_dir=tmp_path / "part", restart=snap, quiet=True, threads=2, max_steps=7)
-    a, b = full.state, rest.state
-    for name in ("pos", "vel", "u", "h", "rho", "acc", "phi", "tick0", "tick1", "level", "dt_limit"):
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert a.time == b.time and a.step == b.step
+    restart_inside_a_block_matches(cfg, tmp_path, 5, 12, ("pos", "vel", "u", "h", "rho", "acc", "phi",
+                                                          "tick0", "tick1", "level", "dt_limit"))
 
 
 @pytest.mark.parametrize("tree", ["octree", "shared"])
