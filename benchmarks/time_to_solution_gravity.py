@@ -209,18 +209,28 @@ def main_merger(args) -> None:
         rows.append(r)
         print(f"merger N={r['n']} to t={r['t']:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
               f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / r['t']:.2f} N per s)  "
-              f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s (evaluations {r['cpu_eval']:.1f}, gravity "
-              f"{r['cpu_grav']:.1f}; gravity wall {r['t_grav']:.1f} s)  braking work "
+              f"{_cost(r)}  braking work "
               f"{r['work']:.4e}  |d(E - W)|/|E0| at the outputs {r['budget_sync']:.2e} (max {r['budget_max']:.2e})  "
               f"d12/R_s {r['separation_rs']:.4f}  Lz/Lz0 {r['lz_lz0']:.5f}"
               + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
                  if r["mode"] == "block" else ""), flush=True)
     b, g = rows
-    print(f"  block / global: updates {b['updates'] / g['updates']:.3f}, wall {b['wall'] / g['wall']:.2f}, "
-          f"cpu {b['cpu'] / g['cpu']:.2f}, evaluations' cpu {b['cpu_eval'] / g['cpu_eval']:.2f}, gravity cpu "
-          f"{b['cpu_grav'] / max(g['cpu_grav'], 1e-9):.2f}; work "
+    print(f"  block / global: {_cost_ratios(b, g)}; work "
           f"{b['work'] / g['work'] - 1:+.2e}, d12 {b['separation_rs'] / g['separation_rs'] - 1:+.2e}, "
           f"Lz {b['lz_lz0'] / g['lz_lz0'] - 1:+.2e} relative to global")
+
+
+def _cost(r: dict) -> str:
+    """A run's wall and CPU time, split into the evaluations and their gravity."""
+    return (f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s (evaluations {r['cpu_eval']:.1f}, gravity "
+            f"{r['cpu_grav']:.1f}; gravity wall {r['t_grav']:.1f} s)")
+
+
+def _cost_ratios(b: dict, g: dict) -> str:
+    """Block over global: updates, wall, CPU, the evaluations' and the gravity's CPU."""
+    return (f"updates {b['updates'] / g['updates']:.3f}, wall {b['wall'] / g['wall']:.2f}, "
+            f"cpu {b['cpu'] / g['cpu']:.2f}, evaluations' cpu {b['cpu_eval'] / g['cpu_eval']:.2f}, gravity cpu "
+            f"{b['cpu_grav'] / max(g['cpu_grav'], 1e-9):.2f}")
 
 
 def main() -> None:
@@ -258,15 +268,12 @@ def main() -> None:
         dur = r["t"]
         print(f"polytrope N={r['n']} to t={dur:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
               f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / dur:.2f} N per s)  "
-              f"wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s (evaluations {r['cpu_eval']:.1f}, gravity "
-              f"{r['cpu_grav']:.1f}; gravity wall {r['t_grav']:.1f} s)  |dE|/E0 at the outputs {r['dE_sync']:.2e} (end {r['dE_end']:+.2e}, max {r['dE_max']:.2e})  "
+              f"{_cost(r)}  |dE|/E0 at the outputs {r['dE_sync']:.2e} (end {r['dE_end']:+.2e}, max {r['dE_max']:.2e})  "
               f"dR_s/R_s {r['dr_s']:+.4f}  drho_c/rho_c {r['drho_c']:+.4f}"
               + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
                  if r["mode"] == "block" else ""), flush=True)
     b, g = rows
-    print(f"  block / global: updates {b['updates'] / g['updates']:.3f}, wall {b['wall'] / g['wall']:.2f}, "
-          f"cpu {b['cpu'] / g['cpu']:.2f}, evaluations' cpu {b['cpu_eval'] / g['cpu_eval']:.2f}, gravity cpu "
-          f"{b['cpu_grav'] / max(g['cpu_grav'], 1e-9):.2f}; R_s "
+    print(f"  block / global: {_cost_ratios(b, g)}; R_s "
           f"{b['r_s'] / g['r_s'] - 1:+.2e}, rho_c {b['rho_c'] / g['rho_c'] - 1:+.2e} relative to global")
     if args.epot:
         epot_check(args.particles, args.dt_snap, star, args.threads)

@@ -54,11 +54,10 @@ def _evaluate(cfg, state):
     return np.argsort(state.ids)
 
 
-def rates(args) -> None:
-    from pysph_iad.io.snapshot import read_snapshot
-    cfg = _config(args.namelist, args.set)
-    s0, _ = read_snapshot(args.snapshot)
-    gam = cfg.eos.gamma
+def _density_rate(cfg, s0):
+    """One evaluation of the snapshot's state (base, in its tree order o) and d ln rho/dt of
+    its summation density, by central differences along v over eps (2e-3 h_median/v_rms):
+    (base, o, dlnrho, eps, vrms)."""
     base = s0.copy()
     o = _evaluate(cfg, base)
     vrms = float(np.sqrt(np.mean(np.sum(s0.vel ** 2, axis=1))))
@@ -69,7 +68,15 @@ def rates(args) -> None:
         d.pos = d.pos + sign * eps * d.vel
         od = _evaluate(cfg, d)
         lnrho.append(np.log(d.rho[od]))
-    dlnrho = (lnrho[0] - lnrho[1]) / (2.0 * eps)
+    return base, o, (lnrho[0] - lnrho[1]) / (2.0 * eps), eps, vrms
+
+
+def rates(args) -> None:
+    from pysph_iad.io.snapshot import read_snapshot
+    cfg = _config(args.namelist, args.set)
+    s0, _ = read_snapshot(args.snapshot)
+    gam = cfg.eos.gamma
+    base, o, dlnrho, eps, vrms = _density_rate(cfg, s0)
     rate = base.dudt[o] / base.u[o] - (gam - 1.0) * dlnrho
     r, q = _deciles(base, o)
     print(f"drift {eps:.3g} s along v (rms {vrms:.3g}); by radial decile:")
@@ -83,17 +90,7 @@ def work(args) -> None:
     from pysph_iad.io.snapshot import read_snapshot
     cfg = _config(args.namelist, args.set)
     s0, _ = read_snapshot(args.snapshot)
-    base = s0.copy()
-    o = _evaluate(cfg, base)
-    vrms = float(np.sqrt(np.mean(np.sum(s0.vel ** 2, axis=1))))
-    eps = 2e-3 * float(np.median(s0.h)) / max(vrms, 1e-300)
-    lnrho = []
-    for sign in (1.0, -1.0):
-        d = s0.copy()
-        d.pos = d.pos + sign * eps * d.vel
-        od = _evaluate(cfg, d)
-        lnrho.append(np.log(d.rho[od]))
-    dlnrho = (lnrho[0] - lnrho[1]) / (2.0 * eps)
+    base, o, dlnrho, eps, vrms = _density_rate(cfg, s0)
     m, u, dudt = base.mass[o], base.u[o], base.dudt[o]
     ad = base.pressure[o] / base.rho[o] * dlnrho          # du/dt of an adiabatic change
     r, q = _deciles(base, o)
