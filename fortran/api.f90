@@ -170,6 +170,22 @@ subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, no
                  use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, nmin, nfloor, floored, nact, act)
 end subroutine density
 
+subroutine density_at_h(n, ndim, pos, mass, h, noff, nnb, nl, nlist, boxsize, periodic, ntab, tab, &
+                        rho_sum, nneigh)
+  ! rho_sum = sum_b m_b W(r_ab, h_a) at the given h over the exact lists, nneigh the particles
+  ! within 2 h_a (continuity density: no h solve)
+  use sph_density, only: density_at_h_ => density_at_h
+  implicit none
+  integer, intent(in) :: n, ndim, nl, ntab, periodic(3)
+  real(8), intent(in) :: pos(3, n), mass(n), h(n), boxsize(3), tab(4, ntab)
+  integer(8), intent(in) :: noff(n + 1)
+  integer, intent(in) :: nnb(n), nlist(nl)
+  real(8), intent(inout) :: rho_sum(n)
+  integer, intent(inout) :: nneigh(n)
+  call density_at_h_(n, ndim, pos, mass, h, noff, nnb, nlist, nl, boxsize, periodic, ntab, tab, &
+                     rho_sum, nneigh)
+end subroutine density_at_h
+
 subroutine neighbour_lists(n, pos, h, maxnode, nnode, node_lo, node_hi, node_start, node_end, &
                            node_child, node_hmax, boxsize, periodic, slack, noff, nnb, nl, nlist, &
                            novf, mask)

@@ -22,7 +22,7 @@ module sph_density
   use sph_tree, only: tree_gather, min_image
   implicit none
   private
-  public :: density_h
+  public :: density_h, density_at_h
 
   real(dp), parameter :: search_slack = 1.15_dp   ! gather radius = 2 h * slack: room for h to grow
   integer, parameter :: newton_iter = 30, bisect_iter = 80
@@ -206,6 +206,47 @@ contains
 
 
   end subroutine density_h
+
+  !> The summation density at the given h over the exact symmetric lists (continuity density,
+  !> &sph density = 'continuity': h follows from the integrated rho, and this pass gives what
+  !> the particles' own summation would be at that h, for the snapshot and the drift between
+  !> the two), rho_sum_a = sum_b m_b W(r_ab, h_a) with the self term, and nneigh_a, the
+  !> particles (itself included) within 2 h_a. One pass, no h solve.
+  subroutine density_at_h(n, ndim, pos, mass, h, noff, nnb, nlist, nl, boxsize, periodic, &
+                          ntab, tab, rho_sum, nneigh)
+    integer, intent(in) :: n, ndim, nl, ntab, periodic(3)
+    real(dp), intent(in) :: pos(3, n), mass(n), h(n), boxsize(3), tab(4, ntab)
+    integer(8), intent(in) :: noff(n + 1)
+    integer, intent(in) :: nnb(n), nlist(nl)
+    real(dp), intent(out) :: rho_sum(n)
+    integer, intent(out) :: nneigh(n)
+    integer :: a, b, cnt
+    integer(8) :: k
+    real(dp) :: dx(3), r, hinv, v, w, dw, rs
+    !$omp parallel do if (n >= 256) schedule(dynamic, 64) default(none) &
+    !$omp shared(n, ndim, pos, mass, h, noff, nnb, nlist, boxsize, periodic, ntab, tab, rho_sum, nneigh) &
+    !$omp private(a, b, cnt, k, dx, r, hinv, v, w, dw, rs)
+    do a = 1, n
+      hinv = 1.0_dp/h(a)
+      call kernel_lookup(0.0_dp, ntab, tab, w, dw)
+      rs = mass(a)*w
+      cnt = 1
+      do k = noff(a) + 1, noff(a) + nnb(a)
+        b = nlist(k)
+        dx = pos(:, a) - pos(:, b)
+        call min_image(dx, boxsize, periodic)
+        r = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
+        v = r*hinv
+        if (v >= 2.0_dp) cycle
+        call kernel_lookup(v, ntab, tab, w, dw)
+        rs = rs + mass(b)*w
+        cnt = cnt + 1
+      end do
+      rho_sum(a) = rs*hinv**ndim
+      nneigh(a) = cnt
+    end do
+    !$omp end parallel do
+  end subroutine density_at_h
 
   !> The smallest h (at most hmax, at least hh) with nmin particles, a itself included,
   !> within 2 h: the candidates are regathered until the radius they are complete within

@@ -88,6 +88,14 @@ class SphConfig:
         "close clumps of a random or disordered set do with a peaked kernel, gets the smallest "
         "h that holds that many (Omega = 1 there: h no longer follows from rho; its time step "
         "uses eta (m/rho)^(1/d)); counted in nb_floor_hits. 0.25 is the tested value.")
+    density: str = param("summation", choices=("summation", "continuity"),
+        doc="Density: 'summation' (rho = sum m W, h solved with it, the grad-h term Omega) or "
+        "'continuity' (rho integrated in time with the scheme's own rate drho_a/dt = sum_b m_b "
+        "v_ab . G_a scaled as rho_a sum_b (m_b/rho_b) v_ab . G_a, with the pressure terms paired as "
+        "m_b (P_a G_a + P_b G_b)/(rho_a rho_b), so that du = (P/rho^2) drho: "
+        "adiabatic for every gradient scheme; h = eta (m/rho)^(1/d), Omega = 1; the summation "
+        "density starts it (set-up, relaxation) and is written as SummationDensities). Global "
+        "time steps and standard volumes only.")
     volume: str = param("standard", choices=("standard", "generalised"),
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
         "k_a = sum_b X_b W_ab(h_a), rho_a = m_a/V_a: Cabezon et al. 2017, SPHYNX), used in the "
@@ -119,6 +127,9 @@ class SphConfig:
         if self.volume_weights == "atwood" and not self.atwood_max > self.atwood_min:
             return [("atwood_max", f"must exceed atwood_min ({self.atwood_min!r}) when "
                      "volume_weights = 'atwood'")]
+        if self.density == "continuity" and self.volume != "standard":
+            return [("density", "'continuity' integrates rho = m/V with the standard volumes: "
+                     "set volume = 'standard' (generalised volumes define rho by their own sum)")]
         return []
 
 

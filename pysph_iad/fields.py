@@ -202,6 +202,17 @@ VOLUME_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
           "(m/rho_std)^p of the particle's first evaluation (a relaxed star: the relaxation's "
           "last X), then a per-particle constant"),
 ))
+#: Continuity density (``&sph density = 'continuity'``): rho is integrated with the scheme's
+#: own drho/dt (the ``drhodt`` field of the block steps, declared below, carries the last
+#: rate), ``rho_half`` is the integrator's half-step value, ``rho_sum`` the summation density
+#: at the evaluation's h (what the particles' own kernel sum gives: the drift of the two).
+CONTINUITY_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("rho_sum", np.float64, _S, "derived", "SummationDensities", "mass / length^3",
+          dims=DENSITY, doc="continuity density: the kernel-summation density at the particle's h "
+          "(the drift of the integrated rho from it)"),
+    Field("rho_half", np.float64, _S, "scratch", None, "mass / length^3",
+          doc="continuity density: the integrator's half-step density"),
+)) + ("drhodt",)
 #: The block (individual) time steps' bookkeeping (``&timestep individual``): a run carries
 #: them only then. A particle's current step runs from tick ``tick0`` to ``tick1`` of the
 #: block (a power-of-two subdivision of the block's length, :mod:`pysph_iad.blocksteps`);
@@ -221,8 +232,8 @@ BLOCK_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
           dims=(-2, 0, 0, 0, 0), doc="block steps: the IAD coefficients c (xx yy zz xy xz yz) of the "
           "particle's last evaluation"),
     Field("drhodt", np.float64, _S, "restart", "DensityRate", "mass / (length^3 time)",
-          dims=(-3, 1, -1, 0, 0), doc="block steps: drho/dt of the last evaluation (an inactive "
-          "particle's rho and h are predicted with it)"),
+          dims=(-3, 1, -1, 0, 0), doc="drho/dt of the last evaluation (block steps predict an "
+          "inactive particle's rho and h with it; continuity density integrates rho with it)"),
     Field("active", np.int8, _S, "scratch", None, "",
           doc="block steps: 1 for the particles updated by the current evaluation"),
 ))

@@ -7,6 +7,9 @@ During the step ``state.vel`` and ``state.u`` hold the half-step values and
 fields of the state, so they follow the tree-order permutation with everything else.
 Each step builds a new state, so the state before a failed step survives intact (the driver
 writes it as the last good snapshot).
+With continuity density (``&sph density = 'continuity'``) ln rho is advanced by the same
+kick-drift-kick as u, with the drho/dt each evaluation returns (``state.rho_half`` holds the
+half-step value).
 When no term of the step moves the particles (conduction alone), they are held where they
 are (positions and velocities copied, not drifted): only u is advanced, by the same
 predictor-corrector.
@@ -37,7 +40,17 @@ def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState
         spec = field_spec(name)
         if spec.computed:
             getattr(new, name)[:] = spec.fill
+    continuity = step.continuity and moving
+    if continuity:
+        # ln rho by the same kick-drift-kick as u: half a step with the old rate, predicted
+        # with it to the end, then the second half with the new one (rho stays positive)
+        half = np.exp((0.5 * dt) * state.drhodt / state.rho)
+        new.ensure_fields(("rho_half",))       # scratch: not in a snapshot a run restarts from
+        new.rho_half[:] = state.rho * half
+        new.rho[:] = new.rho_half * half
     report = step.compute(new, predicted=True)
+    if continuity:
+        new.rho = new.rho_half * np.exp((0.5 * dt) * new.drhodt / new.rho)
     if moving:
         new.vel = new.vel + (0.5 * dt) * new.acc
     if step.eos.barotropic:       # the EOS has set u from the new rho
@@ -52,8 +65,8 @@ def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState
 
 
 def unphysical(state: ParticleState) -> str:
-    """Why a state cannot be carried on ('' if it can): non-finite pos, vel, u or h, or u < 0."""
-    for name in ("pos", "vel", "u", "h"):
+    """Why a state cannot be carried on ('' if it can): non-finite pos, vel, u, h or rho, or u < 0."""
+    for name in ("pos", "vel", "u", "h", "rho"):
         if np.isfinite(np.sum(getattr(state, name))):
             continue         # a finite sum has no NaN or inf term: the exact check only if not
         bad = ~np.isfinite(getattr(state, name)).reshape(state.n, -1).all(axis=1)

@@ -30,6 +30,7 @@ import numpy as np
 from pysph_iad import _core
 from pysph_iad.eos import EquationOfState
 from pysph_iad.errors import RuntimeFailure
+from pysph_iad.fields import CONTINUITY_FIELDS
 from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.kinds import SCHEME_IDS
 from pysph_iad.neighbours import SLACK, Domain, NeighbourSearch
@@ -173,7 +174,11 @@ class Step:
     def __init__(self, kernel: Kernel, domain: Domain, gradient: GradientScheme, nb: float,
                  h_tol: float, eos: EquationOfState, terms: list[Term], *, h_max: float,
                  omega_min: float, iad_min_neigh: int, nb_floor: float,
-                 volume: VolumeElements | None = None) -> None:
+                 volume: VolumeElements | None = None, density: str = "summation") -> None:
+        if density not in ("summation", "continuity"):
+            raise ValueError(f"unknown density {density!r}; choose 'summation' or 'continuity'")
+        if density == "continuity" and volume is not None:
+            raise ValueError("continuity density needs standard volumes")
         setters = [i for i, term in enumerate(terms) if term.sets_rates]
         if setters and setters != [0]:
             raise ValueError("a term that assigns the rates (hydro) must be the first and only such term")
@@ -192,6 +197,11 @@ class Step:
         self.search.nmin = int(np.ceil(nb_floor * nb)) if nb_floor > 0 else 0
         self.terms = list(terms)
         self.volume = volume
+        #: &sph density = 'continuity': the integrator's evaluations (``predicted``) take rho
+        #: as it has integrated it, h = eta (m/rho)^(1/d) and Omega = 1; the others (set-up,
+        #: relaxation) solve the summation density, with Omega = 1 too, so that a relaxed
+        #: state is in equilibrium under the forces the run evaluates
+        self.continuity = density == "continuity"
         self.xv = np.zeros(0)      # the estimator X of the last evaluation (generalised volumes)
         self.cij = np.zeros((0, 6)).T
         self.dt_part = np.zeros(0)
@@ -244,14 +254,15 @@ class Step:
         return cls(kernel, domain, GradientScheme(sph.scheme, sph.beta0, sph.iad_cond_min),
                    sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms, h_max=sph.h_max,
                    omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh, nb_floor=sph.nb_floor,
-                   volume=VolumeElements.from_config(sph))
+                   volume=VolumeElements.from_config(sph), density=sph.density)
 
     def with_terms(self, terms: list[Term]) -> "Step":
         """The same geometry settings (kernel, box, scheme, nb, bounds, EOS) with other terms:
         how code outside the configuration adds a force term (an external force, say)."""
         return Step(self.kernel, self.domain, self.gradient, self.nb, self.h_tol, self.eos, terms,
                     h_max=self.h_max, omega_min=self.omega_min, iad_min_neigh=self.iad_min_neigh,
-                    nb_floor=self.nb_floor, volume=self.volume)
+                    nb_floor=self.nb_floor, volume=self.volume,
+                    density="continuity" if self.continuity else "summation")
 
     # --- what the terms need -----------------------------------------------------------------
     @property
@@ -259,7 +270,8 @@ class Step:
         """Fields beyond the base set that the terms and the EOS need."""
         return tuple(dict.fromkeys([*(f for term in self.terms for f in term.fields),
                                     *self.eos.fields,
-                                    *(self.volume.fields if self.volume is not None else ())]))
+                                    *(self.volume.fields if self.volume is not None else ()),
+                                    *(CONTINUITY_FIELDS if self.continuity else ())]))
 
     @property
     def moves_particles(self) -> bool:
@@ -272,7 +284,7 @@ class Step:
     def geometry(self) -> Geometry:
         return Geometry(self.kernel, self.domain, self.search, self.cij, self.gradient.id,
                         self.volume, self.xv if self.volume is not None else None, self.act,
-                        self.geo_act)
+                        self.geo_act, self.continuity)
 
     # --- the phases, each usable alone (tests and benchmarks call them) -----------------
     def iad(self, state: ParticleState, filter_lists: bool = True) -> int:
@@ -330,6 +342,9 @@ class Step:
             nfail = self._generalised_density(state)
         # Omega divides the pressure force: near 0 for an isolated particle or a tiny group
         np.maximum(state.omega, self.omega_min, out=state.omega)
+        if self.continuity:          # the summation that starts (or relaxes) an integrated rho
+            state.omega[:] = 1.0
+            state.rho_sum[:] = state.rho
         t["density"] = time.perf_counter() - t0
         if nfail:
             raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
@@ -345,6 +360,29 @@ class Step:
         # else: the IAD pass shrinks the superset lists to the exact ones as it goes
         t["lists"] += time.perf_counter() - t0
         return exact
+
+    def _continuity_geometry(self, state: ParticleState, t: dict[str, float]) -> bool:
+        """Continuity density: rho is the integrator's; tree (the state put in its order), h =
+        eta (m/rho)^(1/d) (bounded by the solve's h_max), Omega = 1, the exact lists, and the
+        summation density at that h with the neighbour count in one pass. No h solve."""
+        s, d = self.search, self.domain
+        t0 = time.perf_counter()
+        s.sort(state)
+        t["tree"] = time.perf_counter() - t0
+        if not (np.all(np.isfinite(state.rho)) and state.rho.min() > 0.0):
+            raise RuntimeFailure("continuity density: a non-positive or non-finite integrated rho")
+        t0 = time.perf_counter()
+        np.minimum(self.eta * (state.mass / state.rho) ** (1.0 / d.ndim), s.hmax, out=state.h)
+        state.omega[:] = 1.0
+        s.hratio_max, s.nfloor = 1.0, 0
+        s.lists(state, 1.0)
+        self.geo_act = None
+        t["lists"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        _core.density_at_h(d.ndim, state.pos.T, state.mass, state.h, s.noff, s.nnb, s.nlist,
+                           d.boxsize, d.periodic, self.kernel.table, state.rho_sum, state.nneigh)
+        t["density"] = time.perf_counter() - t0
+        return True
 
     def _first_volumes(self, state: ParticleState, t: dict[str, float]) -> None:
         """Particles with no previous volume (a new state): a standard density solve (tree
@@ -442,6 +480,9 @@ class Step:
             state.u_pred[:] = state.u
         t: dict[str, float] = {}
         self.act = self.geo_act = None
+        if partial and self.continuity:
+            raise ValueError("continuity density runs on global steps (block steps predict an "
+                             "inactive particle's rho, they do not integrate it)")
         if partial:
             t0 = time.perf_counter()
             # the state in tree order before the active list
@@ -452,7 +493,10 @@ class Step:
             self._eos(state, t)
             nfall = self._iad_pass(state, t, exact)
         elif self.moves_particles:
-            exact = self._geometry(state, t)
+            if self.continuity and predicted:
+                exact = self._continuity_geometry(state, t)
+            else:
+                exact = self._geometry(state, t)
             self._eos(state, t)
             nfall = self._iad_pass(state, t, exact)
         else:

@@ -42,12 +42,14 @@ def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra:
 
 
 @cache
-def sedov_run(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, volume: str = "standard"):
+def sedov_run(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, volume: str = "standard",
+              density: str = "summation"):
     """Run to t = 0.1 (once per session): (cfg, output folder, RunResult)."""
-    over = {"sph": {"volume": volume}} if volume != "standard" else None
+    sph = {**({"volume": volume} if volume != "standard" else {}),
+           **({"density": density} if density != "summation" else {})}
     cfg = config_from_text(sedov_text(nside, scheme, ndim, nb), f"<sedov {ndim}D {nside} {scheme}>",
-                           overrides=over)
-    out = Path(tempfile.mkdtemp(prefix=f"sedov{ndim}d_{nside}_{scheme}_{volume}_"))
+                           overrides={"sph": sph} if sph else None)
+    out = Path(tempfile.mkdtemp(prefix=f"sedov{ndim}d_{nside}_{scheme}_{volume}_{density}_"))
     return cfg, out, run(cfg, output_dir=out, quiet=True)
 
 

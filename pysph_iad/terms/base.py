@@ -61,6 +61,10 @@ class Geometry:
     #: the particles whose geometry (list, h, rho, Omega) this evaluation solved (1-based
     #: int32; None: every particle): with block steps the active ones and their halo
     geo_act: np.ndarray | None = None
+    #: continuity density (``&sph density = 'continuity'``): the pressure terms pair as
+    #: m_b (P_a G_a + P_b G_b)/(rho_a rho_b), so that drho_a/dt = rho_a sum_b (m_b/rho_b)
+    #: v_ab . G_a and du_a/dt = (P_a/rho_a^2) drho_a/dt (``terms/hydro.py``)
+    continuity: bool = False
 
     def active(self, n: int) -> np.ndarray:
         if self.act is None:

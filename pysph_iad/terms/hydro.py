@@ -103,7 +103,13 @@ class Hydro(Term):
         drhodt = state.drhodt if state.has("drhodt") else self.drhodt
         s, d = geo.search, geo.domain
         alpha, alphas = self._alphas(state)
-        if geo.volume is None:
+        if geo.continuity:
+            # the generalised-volume loop with X = m/rho and crossed weights is exactly the
+            # pair form m_b (P_a G_a + P_b G_b)/(rho_a rho_b) with drho_a/dt = rho_a sum_b
+            # (m_b/rho_b) v_ab . G_a (Omega = 1): the rate is the particle's own divergence
+            # times its own rho, so an integrated rho cannot run away from its neighbours'
+            vmode, xv, amin, amax = 1, state.mass / state.rho, -1.0, -1.0
+        elif geo.volume is None:
             vmode, xv, amin, amax = 0, state.mass, 0.0, 0.0
         else:
             vmode, xv = 1, geo.xv

@@ -1,0 +1,220 @@
+"""Continuity density (``&sph density = 'continuity'``): rho integrated with the scheme's own
+rate drho_a/dt = rho_a sum_b (m_b/rho_b) v_ab . G_a, the pressure terms paired as
+m_b (P_a G_a + P_b G_b)/(rho_a rho_b), so that du_a/dt = (P_a/rho_a^2) drho_a/dt.
+
+What is proved here: a force evaluation on the integrated rho conserves linear momentum and
+the energy rate to round-off for every scheme; the energy equation is the density's adiabatic
+rate particle by particle; integrated in time the tensor IAD0 keeps every particle's entropy to
+the leapfrog's level (where with the summation density the IAD divergence is not the density's
+rate and the entropy drifts: README "Continuity density"); the set-up and relaxation
+evaluations start it from the summation density; a restart is bit-exact; a run's energy error
+is the integrator's; the 16^3 Sedov blast keeps the hot centre and lowers IAD0's L1; a bad
+integrated rho fails loudly; the keys are validated.
+"""
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from helpers import clustered_state, lattice_state, omp_threads, solver
+from pysph_iad.driver import run
+from pysph_iad.errors import ConfigError, RuntimeFailure
+from pysph_iad.integrator import kdk_step
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.loader import config_from_text
+from sedov_runs import sedov_run
+from test_conservation import rates
+from test_restart import K, THREADS, assert_same_diagnostics, assert_same_state, intermediate
+
+SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]
+CONT = {"density": "continuity"}
+INVISCID = {"alpha": 0.0, "beta": 0.0}
+
+
+def integrated(state, step):
+    """The state as the integrator hands it to an evaluation: a summation evaluation first (a
+    set-up's), then one on that rho, perturbed by 5% per particle (an integrated rho is not the
+    summation), with predicted values."""
+    step.compute(state)
+    rng = np.random.default_rng(3)
+    state.rho[:] *= 1.0 + 0.05 * rng.uniform(-1.0, 1.0, state.n)
+    state.vel_pred[:] = state.vel
+    state.u_pred[:] = state.u
+    return step.compute(state, predicted=True)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("case", ["lattice3d", "clustered3d", "lattice2d"])
+def test_continuity_force_evaluation_conserves(scheme, case) -> None:
+    if case == "lattice3d":
+        state, s = lattice_state(3, 12, jitter=0.4, seed=21, vel_scale=0.5), solver(3, scheme, sph=CONT)
+    elif case == "lattice2d":
+        state, s = (lattice_state(2, 36, jitter=0.4, seed=22, nb=40, vel_scale=0.5),
+                    solver(2, scheme, nb=40, sph=CONT))
+    else:
+        state, s = clustered_state(3000, seed=23), solver(3, scheme, periodic=False, nb=60, sph=CONT)
+    integrated(state, s)
+    assert np.all(state.omega == 1.0) and np.all(np.isfinite(state.acc))
+    dp, _, de = rates(state)
+    assert dp < 1e-13                       # linear momentum: round-off
+    assert de < 1e-13                       # sum m (v.a + du/dt): round-off
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_energy_equation_is_the_densitys_adiabatic_rate(scheme) -> None:
+    """Viscosity off: du_a/dt = (P_a/rho_a^2) drho_a/dt for every particle, to round-off, and
+    drho/dt is rho_a times the scheme's divergence with the volumes m_b/rho_b: for a linear
+    velocity field v = A x the tensor IAD0's (linear-exact) divergence is tr A everywhere (the
+    hybrid's vector particles and the others are not linear-exact)."""
+    state = lattice_state(3, 16, jitter=0.3, seed=5, nb=60)
+    grad = np.array([[0.3, 0.1, 0.0], [-0.2, 0.5, 0.1], [0.0, 0.2, -0.4]])
+    state.vel[:] = state.pos @ grad.T
+    s = solver(3, scheme, periodic=False, nb=60, sph=CONT, viscosity=INVISCID)
+    integrated(state, s)
+    ad = state.pressure / state.rho ** 2 * state.drhodt
+    assert np.allclose(state.dudt, ad, rtol=1e-12, atol=1e-14 * np.abs(ad).max())
+    if scheme == "iad0":
+        inner = np.all(np.abs(state.pos) < 0.5 - 2.5 * np.median(state.h), axis=1)
+        assert inner.sum() > 100
+        divv = -state.drhodt[inner] / state.rho[inner]
+        assert np.allclose(divv, np.trace(grad), rtol=1e-10)
+
+
+def _entropy_change(scheme: str, sph: dict, steps: int = 20) -> float:
+    """max |d ln(P/rho^gamma)| over 20 steps of a jittered periodic lattice in motion, no
+    viscosity, a short step (courant 0.05: the leapfrog's part small)."""
+    st = lattice_state(3, 10, jitter=0.3, seed=8, vel_scale=0.05)
+    st.u[:] = 1.0
+    step = solver(3, scheme, sph=sph, viscosity=INVISCID, timestep={"courant": 0.05})
+    rep = step.compute(st)
+    gam = step.eos.gamma
+    a0 = dict(zip(st.ids.tolist(), np.log(st.pressure / st.rho ** gam).tolist()))
+    for _ in range(steps):
+        st, rep = kdk_step(st, step, rep.dt)
+    # the entropy of the state's own rho and u (the pressure field is the predicted one's)
+    a = np.log((gam - 1.0) * st.u / st.rho ** (gam - 1.0))
+    return float(np.abs(a - np.array([a0[i] for i in st.ids.tolist()])).max())
+
+
+def test_iad0_with_continuity_density_is_adiabatic() -> None:
+    """The tensor IAD0 on the integrated rho keeps every particle's entropy to the leapfrog's
+    level: measured max |d ln A| 3.2e-5 after 20 steps (2.5e-5 after 10, 2.7e-5 after 40: it
+    does not grow), below standard SPH on the summation density (5.9e-4, its own estimate's
+    noise); with the summation density the IAD0 divergence is not the density's rate and the
+    entropy changes by 4.5e-2, 77x standard SPH's (the drift that sorts the n = 5/2 star)."""
+    standard = _entropy_change("std", {})
+    iad_sum = _entropy_change("iad0", {})
+    iad_cont = _entropy_change("iad0", CONT)
+    assert iad_cont < 0.2 * standard
+    assert iad_sum > 20.0 * standard
+
+
+def test_set_up_evaluations_take_the_summation_density() -> None:
+    """An evaluation outside the integrator (set-up, restart of a state at rest, the
+    relaxation's) solves the summation density and h, with Omega = 1 (the force the run
+    evaluates); an integrator's evaluation takes rho as given and h = eta (m/rho)^(1/d)."""
+    base = lattice_state(3, 10, jitter=0.3, seed=9, vel_scale=0.1)
+    ref = base.copy()
+    solver(3, "iad0").compute(ref)
+    st = base.copy()
+    s = solver(3, "iad0", sph=CONT)
+    s.compute(st)
+    assert np.array_equal(st.rho, ref.rho) and np.array_equal(st.h, ref.h)
+    assert np.all(st.omega == 1.0) and np.array_equal(st.rho_sum, st.rho)
+    integrated(st, s)
+    assert np.allclose(st.h, s.eta * (st.mass / st.rho) ** (1 / 3), rtol=1e-14)
+    ratio = st.rho / st.rho_sum
+    assert 0.9 < ratio.min() and ratio.max() < 1.1 and np.ptp(ratio) > 0.05
+    assert st.nneigh.min() > 50
+
+
+def test_continuity_evaluation_is_independent_of_thread_count() -> None:
+    res = []
+    for nthreads in (1, 2):
+        state = clustered_state(3000, seed=61)
+        with omp_threads(nthreads):
+            integrated(state, solver(3, "iad0", periodic=False, nb=60, sph=CONT))
+        res.append(state)
+    for name in ("rho", "rho_sum", "h", "nneigh", "acc", "dudt", "drhodt"):
+        assert np.array_equal(getattr(res[0], name), getattr(res[1], name)), name
+
+
+def test_a_bad_integrated_density_fails_loudly() -> None:
+    state = lattice_state(3, 8, jitter=0.2, seed=4)
+    s = solver(3, "iad0", sph=CONT)
+    s.compute(state)
+    state.rho[7] = 0.0
+    state.vel_pred[:] = state.vel
+    state.u_pred[:] = state.u
+    with pytest.raises(RuntimeFailure, match="integrated rho"):
+        s.compute(state, predicted=True)
+
+
+def test_continuity_keys_are_validated() -> None:
+    with pytest.raises(ConfigError, match="density"):
+        config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' volume='generalised' /")
+    with pytest.raises(ConfigError, match="density.*individual|individual.*density"):
+        config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' / "
+                         "&timestep individual=.true. /")
+    with pytest.raises(ConfigError, match="density"):
+        config_from_text("&run scene='sedov' t_end=1 / &sph density='integrated' /")
+
+
+NML = """&run scene='sedov' t_end=0.1 /
+&sph nb=50 scheme='{scheme}' density='{density}' /
+&output dt_snap=0.001 plots=.false. progress_every=1000 /
+&sedov nside=12 /
+"""
+
+
+def test_restart_is_bit_exact_with_continuity_density(tmp_path) -> None:
+    cfg = config_from_text(NML.format(scheme="iad0", density="continuity"))
+    full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
+    rdir = tmp_path / "restarted"
+    shutil.copytree(tmp_path / "full", rdir)
+    snap = rdir / intermediate(full.snapshots)[0].name
+    start, _ = read_snapshot(snap)
+    assert start.has("drhodt") and np.any(start.drhodt != 0.0)
+    res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True, max_steps=K - start.step)
+    assert_same_state(full.state, res.state)
+    assert np.array_equal(full.state.rho, res.state.rho)
+    assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_continuity_energy_error_is_the_integrators(tmp_path, scheme) -> None:
+    """30 steps of a 12^3 blast: |dE|/E0 with the integrated rho stays at the level of the
+    summation run's (the leapfrog's error; the semi-discrete rates conserve exactly)."""
+    drift = {}
+    for density in ("summation", "continuity"):
+        out = tmp_path / density
+        run(config_from_text(NML.format(scheme=scheme, density=density)), output_dir=out,
+            threads=THREADS, quiet=True, max_steps=K)
+        e = read_diagnostics(out / "diagnostics.csv")["e_tot"]
+        drift[density] = float(np.max(np.abs(e - e[0])) / abs(e[0]))
+    assert drift["continuity"] < 1e-3
+    assert drift["continuity"] < 3 * drift["summation"], drift
+
+
+def test_sedov_16_iad0_continuity_keeps_the_hot_centre() -> None:
+    """The issue's criteria at 16^3 (its targets are stated at full size): with the integrated
+    rho the tensor IAD0's hot centre keeps its entropy (median P/rho^gamma of the 20 initially
+    hottest particles >= 0.9 of its start; measured 1.24, where the summation density drains it
+    to 0.83), the L1 error falls (measured 0.096 against 0.109) and E_kin/E stays within 10% of
+    the exact 0.283 (measured 0.262 here, the summation's 0.295; at 32^3 0.290 against 0.308:
+    README "Continuity density")."""
+    from pysph_iad.scenes.sedov.blast import hot_centre_entropy, measure
+    out = {}
+    for density in ("summation", "continuity"):
+        cfg, odir, res = sedov_run(16, "iad0", density=density)
+        start = read_snapshot(odir / "snapshot_0000.hdf5")[0]
+        diag = read_diagnostics(odir / "diagnostics.csv")
+        out[density] = (hot_centre_entropy(start, res.state, cfg.eos.gamma)["entropy_hot_ratio"],
+                        measure(cfg, res.state)["l1_density"], diag["e_kin"][-1] / diag["e_tot"][-1])
+    (ent_s, l1_s, ek_s), (ent_c, l1_c, ek_c) = out["summation"], out["continuity"]
+    assert ent_s < 0.9 <= ent_c
+    assert l1_c < l1_s
+    assert abs(ek_c - 0.283) < 0.1 * 0.283 and abs(ek_s - 0.283) < 0.1 * 0.283
