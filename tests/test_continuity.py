@@ -34,6 +34,11 @@ CONT = {"density": "continuity"}
 INVISCID = {"alpha": 0.0, "beta": 0.0}
 
 
+def by_id(state, name: str) -> np.ndarray:
+    """A field in particle-id order (evaluations put the state in tree order)."""
+    return getattr(state, name)[np.argsort(state.ids, kind="stable")]
+
+
 def integrated(state, step):
     """The state as the integrator hands it to an evaluation: a summation evaluation first (a
     set-up's), then one on that rho, perturbed by 5% per particle (an integrated rho is not the
@@ -113,9 +118,9 @@ def test_iad0_with_continuity_density_is_adiabatic() -> None:
 
 
 def test_set_up_evaluations_take_the_summation_density() -> None:
-    """An evaluation outside the integrator (set-up, restart of a state at rest, the
-    relaxation's) solves the summation density and h, with Omega = 1 (the force the run
-    evaluates); an integrator's evaluation takes rho as given and h = eta (m/rho)^(1/d)."""
+    """An evaluation outside the integrator (set-up, the relaxation's, a state at rest in
+    time) solves the summation density and h, with Omega = 1 (the force the run evaluates);
+    an integrator's evaluation takes rho as given and h = eta (m/rho)^(1/d)."""
     base = lattice_state(3, 10, jitter=0.3, seed=9, vel_scale=0.1)
     ref = base.copy()
     solver(3, "iad0").compute(ref)
@@ -129,6 +134,10 @@ def test_set_up_evaluations_take_the_summation_density() -> None:
     ratio = st.rho / st.rho_sum
     assert 0.9 < ratio.min() and ratio.max() < 1.1 and np.ptp(ratio) > 0.05
     assert st.nneigh.min() > 50
+    again = st.copy()
+    s.compute(again)     # at rest in time: the summation again (the solve from another h)
+    for name in ("rho", "h"):
+        assert np.allclose(by_id(again, name), by_id(ref, name), rtol=1e-4), name
 
 
 def test_continuity_evaluation_is_independent_of_thread_count() -> None:
@@ -218,3 +227,19 @@ def test_sedov_16_iad0_continuity_keeps_the_hot_centre() -> None:
     assert ent_s < 0.9 <= ent_c
     assert l1_c < l1_s
     assert abs(ek_c - 0.283) < 0.1 * 0.283 and abs(ek_s - 0.283) < 0.1 * 0.283
+
+
+def test_sedov_iad0_continuity_converges() -> None:
+    """The tensor IAD0 on the integrated rho converges with resolution, where on the summation
+    density it does not (0.109, 0.112 at 16^3, 24^3): measured L1 0.096 (16^3), 0.084 (24^3),
+    0.072 (32^3, README), and at 24^3 below standard SPH's 0.086; energy to 1e-3."""
+    from pysph_iad.scenes.sedov.blast import measure
+    l1 = {}
+    for nside in (16, 24):
+        cfg, odir, res = sedov_run(nside, "iad0", density="continuity")
+        l1[nside] = measure(cfg, res.state)["l1_density"]
+        e = read_diagnostics(odir / "diagnostics.csv")["e_tot"]
+        assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-3
+    cfg, _, res = sedov_run(24, "std")
+    assert l1[24] < 0.95 * l1[16]
+    assert l1[24] < measure(cfg, res.state)["l1_density"]
