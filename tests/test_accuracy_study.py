@@ -32,6 +32,8 @@ def test_methods_are_a_scheme_and_modifiers() -> None:
     assert accuracy.inert("polytrope", "std+bs") is not None
     assert accuracy.inert("sedov", "std+av+ve+bs") is None
     assert accuracy.inert("polytrope", "iad0+ve") is None
+    assert accuracy.inert("thermal_wave", "iad0+cd") is not None
+    assert accuracy.overrides("sedov", "iad0+cd", 12)["sph"] == {"scheme": "iad0", "density": "continuity"}
 
 
 def test_front_keeps_the_runs_nothing_beats_on_both_axes() -> None:

@@ -24,7 +24,9 @@ other), each scene's shipped namelist with each method and resolution, then writ
 
 A method is a gradient scheme (``std``, ``iad0``, ``iad0_vector``, ``hybrid``) with optional
 modifiers: ``+ve`` generalised volume elements (``&sph volume = 'generalised'``), ``+av`` the
-Cullen-Dehnen viscosity switch, ``+bs`` individual (block) time steps. A modifier that does not
+Cullen-Dehnen viscosity switch, ``+bs`` individual (block) time steps, ``+cd`` continuity density
+(``&sph density = 'continuity'``: global steps and standard volumes only, so neither ``+bs`` nor
+``+ve`` with it). A modifier that does not
 change a scene is skipped there (the thermal wave is conduction alone: no viscosity, no
 volume elements; block steps fall back to global ones with self-gravity), with a note.
 
@@ -54,8 +56,9 @@ SCENES = ("sedov", "thermal_wave", "polytrope")
 SCHEMES = ("std", "iad0", "iad0_vector", "hybrid")
 MODIFIERS = {"ve": ("sph", "volume", "generalised"),
              "av": ("viscosity", "switch", "cullen_dehnen"),
-             "bs": ("timestep", "individual", True)}
-METHODS = ("std", "iad0", "iad0_vector", "hybrid", "hybrid+ve", "iad0+ve", "iad0+av")
+             "bs": ("timestep", "individual", True),
+             "cd": ("sph", "density", "continuity")}
+METHODS = ("std", "iad0", "iad0_vector", "hybrid", "hybrid+ve", "iad0+ve", "iad0+av", "iad0+cd")
 NAMELISTS = {"sedov": "sedov.nml", "thermal_wave": "thermal_wave.nml",
              "polytrope": "polytrope_n1.5.nml"}
 SIZES = {"sedov": (12, 16, 24, 32), "thermal_wave": (12, 16, 24, 32),
@@ -73,7 +76,8 @@ NOISY_SHARE = 0.8
 #: what a modifier does not change, per scene
 _INERT = {"thermal_wave": {"ve": "conduction alone: the volume elements enter no equation it solves",
                            "av": "conduction alone: no viscosity",
-                           "bs": "conduction alone runs on global steps"},
+                           "bs": "conduction alone runs on global steps",
+                           "cd": "particles held: the set-up's summation density is the only one"},
           "polytrope": {"bs": "self-gravity runs on global steps (block steps fall back)"}}
 POINT_FILE = "accuracy_point.json"
 COLUMNS = ("scene", "method", "size", "n", "error", "l1_density", "shock_radius_error", "l2",
@@ -329,7 +333,7 @@ def main(argv: list[str]) -> int:
         "a markdown summary with the error-cost front.")
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
     ap.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD",
-                    help="scheme[+ve][+av][+bs]: e.g. std iad0 hybrid+ve iad0+av (default: "
+                    help="scheme[+ve][+av][+bs][+cd]: e.g. std iad0 hybrid+ve iad0+av iad0+cd (default: "
                     + " ".join(METHODS) + ")")
     ap.add_argument("--sedov-sizes", type=int, nargs="+", default=None, metavar="NSIDE")
     ap.add_argument("--tw-sizes", type=int, nargs="+", default=None, metavar="NSIDE")
