@@ -90,12 +90,14 @@ class SphConfig:
         "uses eta (m/rho)^(1/d)); counted in nb_floor_hits. 0.25 is the tested value.")
     density: str = param("summation", choices=("summation", "continuity"),
         doc="Density: 'summation' (rho = sum m W, h solved with it, the grad-h term Omega) or "
-        "'continuity' (rho integrated in time with the scheme's own rate drho_a/dt = sum_b m_b "
-        "v_ab . G_a scaled as rho_a sum_b (m_b/rho_b) v_ab . G_a, with the pressure terms paired as "
-        "m_b (P_a G_a + P_b G_b)/(rho_a rho_b), so that du = (P/rho^2) drho: "
-        "adiabatic for every gradient scheme; h = eta (m/rho)^(1/d), Omega = 1; the summation "
-        "density starts it (set-up, relaxation) and is written as SummationDensities). Global "
-        "time steps and standard volumes only.")
+        "'continuity' (rho integrated in time with the scheme's own divergence, drho_a/dt = "
+        "rho_a sum_b (m_b/rho_b) v_ab . G_a, the pressure terms paired as m_b (P_a G_a + P_b "
+        "G_b)/(rho_a rho_b), so that du = (P/rho^2) drho: adiabatic; h = eta (m/rho)^(1/d), "
+        "Omega = 1; the summation density starts it (set-up, relaxation) and is written as "
+        "SummationDensities). Meant for scheme = 'iad0', whose divergence is linear-exact (std, "
+        "iad0_vector and hybrid lose a blast with it), and for blasts, shocks and instabilities: "
+        "it does not hold a star over many periods (README \"Continuity density\"). Global time "
+        "steps and standard volumes only.")
     volume: str = param("standard", choices=("standard", "generalised"),
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
         "k_a = sum_b X_b W_ab(h_a), rho_a = m_a/V_a: Cabezon et al. 2017, SPHYNX), used in the "
