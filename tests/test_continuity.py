@@ -13,7 +13,6 @@ integrated rho fails loudly; the keys are validated.
 """
 from __future__ import annotations
 
-import shutil
 
 import numpy as np
 import pytest
@@ -27,7 +26,7 @@ from pysph_iad.io.snapshot import read_snapshot
 from pysph_iad.loader import config_from_text
 from sedov_runs import sedov_run
 from test_conservation import rates
-from test_restart import K, THREADS, assert_same_diagnostics, assert_same_state, intermediate
+from test_restart import K, THREADS, restart_matches
 
 SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]
 CONT = {"density": "continuity"}
@@ -181,16 +180,9 @@ NML = """&run scene='sedov' t_end=0.1 /
 
 def test_restart_is_bit_exact_with_continuity_density(tmp_path) -> None:
     cfg = config_from_text(NML.format(scheme="iad0", density="continuity"))
-    full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
-    rdir = tmp_path / "restarted"
-    shutil.copytree(tmp_path / "full", rdir)
-    snap = rdir / intermediate(full.snapshots)[0].name
-    start, _ = read_snapshot(snap)
+    full, start, res = restart_matches(cfg, tmp_path)
     assert start.has("drhodt") and np.any(start.drhodt != 0.0)
-    res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True, max_steps=K - start.step)
-    assert_same_state(full.state, res.state)
     assert np.array_equal(full.state.rho, res.state.rho)
-    assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)

@@ -66,6 +66,23 @@ def assert_same_diagnostics(full: Path, restarted: Path) -> None:
         assert x == y, f"diagnostics differ at step {x['step']}"
 
 
+def restart_matches(cfg, tmp_path: Path, pick: str = "first"):
+    """K steps of ``cfg`` in tmp_path/full, then a copy of that folder restarted from one of
+    its intermediate snapshots (``pick``: 'first' or 'middle') and run to step K: asserts
+    that the restarted run ends in the same state with the same diagnostics rows. Returns
+    (the full run, the state restarted from, the restarted run)."""
+    full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
+    rdir = tmp_path / "restarted"
+    shutil.copytree(tmp_path / "full", rdir)
+    mid = intermediate(full.snapshots)
+    snap = rdir / mid[0 if pick == "first" else len(mid) // 2].name
+    start, _ = read_snapshot(snap)
+    res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True, max_steps=K - start.step)
+    assert_same_state(full.state, res.state)
+    assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")
+    return full, start, res
+
+
 @pytest.fixture(scope="module")
 def full_3d(tmp_path_factory):
     out = tmp_path_factory.mktemp("full3d")
@@ -117,17 +134,8 @@ def test_interrupted_then_restarted_3d(full_3d, tmp_path) -> None:
 
 def test_restart_2d(tmp_path) -> None:
     cfg = config_from_text(NML_2D.format(scheme="hybrid"))
-    full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
-    rdir = tmp_path / "restarted"
-    shutil.copytree(tmp_path / "full", rdir)
-    mid = intermediate(full.snapshots)
-    snap = rdir / mid[len(mid) // 2].name
-    start, _ = read_snapshot(snap)
+    _, start, _ = restart_matches(cfg, tmp_path, "middle")
     assert 0 < start.step < K
-    res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True,
-              max_steps=K - start.step)
-    assert_same_state(full.state, res.state)
-    assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")
 
 
 def test_restart_with_the_viscosity_switch(tmp_path) -> None:
@@ -137,17 +145,8 @@ def test_restart_with_the_viscosity_switch(tmp_path) -> None:
     text = NML_3D.format(scheme="iad0") + ("&viscosity switch='cullen_dehnen' direction='radial' "
                                            "beta_scaling=.true. /\n")
     cfg = config_from_text(text)
-    full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
+    full, start, res = restart_matches(cfg, tmp_path, "middle")
     assert full.state.alpha.max() > 0.5          # the switch acted
-    rdir = tmp_path / "restarted"
-    shutil.copytree(tmp_path / "full", rdir)
-    mid = intermediate(full.snapshots)
-    snap = rdir / mid[len(mid) // 2].name
-    start, _ = read_snapshot(snap)
     assert 0 < start.step < K and start.has("alpha")
-    res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True,
-              max_steps=K - start.step)
-    assert_same_state(full.state, res.state)
     for name in ("alpha", "alpha_loc", "alpha_rate", "divv", "ddivvdt"):
         assert np.array_equal(getattr(full.state, name), getattr(res.state, name)), name
-    assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")

@@ -10,7 +10,6 @@ entropy with the tensor IAD0 (where standard volumes drain it).
 """
 from __future__ import annotations
 
-import shutil
 
 import numpy as np
 import pytest
@@ -23,7 +22,7 @@ from pysph_iad.loader import config_from_text
 from pysph_iad.step import VolumeElements
 from sedov_runs import sedov_run
 from test_conservation import rates
-from test_restart import K, THREADS, assert_same_diagnostics, assert_same_state, intermediate
+from test_restart import K, THREADS, restart_matches
 
 SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]
 GEN = {"volume": "generalised"}
@@ -272,19 +271,12 @@ NML = """&run scene='sedov' t_end=0.1 /
 def test_restart_is_bit_exact_with_generalised_volumes(tmp_path, estimator) -> None:
     cfg = config_from_text(NML.format(scheme="iad0").replace(
         "volume='generalised'", f"volume='generalised' volume_estimator='{estimator}'"))
-    full = run(cfg, output_dir=tmp_path / "full", threads=THREADS, quiet=True, max_steps=K)
-    rdir = tmp_path / "restarted"
-    shutil.copytree(tmp_path / "full", rdir)
-    snap = rdir / intermediate(full.snapshots)[0].name
-    start, _ = read_snapshot(snap)
+    full, start, res = restart_matches(cfg, tmp_path)
     assert np.all(start.volume > 0)
-    res = run(cfg, output_dir=rdir, restart=snap, threads=THREADS, quiet=True, max_steps=K - start.step)
-    assert_same_state(full.state, res.state)
     assert np.array_equal(full.state.volume, res.state.volume)
     if estimator == "initial_volume_power":
         assert np.all(start.volume_x > 0)
         assert np.array_equal(full.state.volume_x, res.state.volume_x)
-    assert_same_diagnostics(tmp_path / "full" / "diagnostics.csv", rdir / "diagnostics.csv")
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
