@@ -207,17 +207,27 @@ def main_merger(args) -> None:
     for individual in (True, False):
         r = merger(individual, args.t_end, args.dt_snap, args.threads, args.particles, star)
         rows.append(r)
-        print(f"merger N={r['n']} to t={r['t']:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
-              f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / r['t']:.2f} N per s)  "
-              f"{_cost(r)}  braking work "
+        print(f"merger {_run_head(r)}  braking work "
               f"{r['work']:.4e}  |d(E - W)|/|E0| at the outputs {r['budget_sync']:.2e} (max {r['budget_max']:.2e})  "
-              f"d12/R_s {r['separation_rs']:.4f}  Lz/Lz0 {r['lz_lz0']:.5f}"
-              + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
-                 if r["mode"] == "block" else ""), flush=True)
+              f"d12/R_s {r['separation_rs']:.4f}  Lz/Lz0 {r['lz_lz0']:.5f}{_block_tail(r)}", flush=True)
     b, g = rows
     print(f"  block / global: {_cost_ratios(b, g)}; work "
           f"{b['work'] / g['work'] - 1:+.2e}, d12 {b['separation_rs'] / g['separation_rs'] - 1:+.2e}, "
           f"Lz {b['lz_lz0'] / g['lz_lz0'] - 1:+.2e} relative to global")
+
+
+def _run_head(r: dict) -> str:
+    """A run's size, span, mode, steps, particle updates and cost (the start of its line)."""
+    return (f"N={r['n']} to t={r['t']:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
+            f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / r['t']:.2f} N per s)  "
+            f"{_cost(r)}")
+
+
+def _block_tail(r: dict) -> str:
+    """A block-step run's bookkeeping time and levels ('' for a global run)."""
+    if r["mode"] != "block":
+        return ""
+    return f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
 
 
 def _cost(r: dict) -> str:
@@ -265,13 +275,9 @@ def main() -> None:
     for individual in (True, False):
         r = one(args.particles, individual, args.t_end, args.dt_snap, star, args.threads, extra)
         rows.append(r)
-        dur = r["t"]
-        print(f"polytrope N={r['n']} to t={dur:g} {r['mode']:6s}: steps {r['steps']:5d}  updates "
-              f"{r['updates']:9d} ({r['updates'] / r['n']:.1f} N, {r['updates'] / r['n'] / dur:.2f} N per s)  "
-              f"{_cost(r)}  |dE|/E0 at the outputs {r['dE_sync']:.2e} (end {r['dE_end']:+.2e}, max {r['dE_max']:.2e})  "
-              f"dR_s/R_s {r['dr_s']:+.4f}  drho_c/rho_c {r['drho_c']:+.4f}"
-              + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}  levels {r['levels']}"
-                 if r["mode"] == "block" else ""), flush=True)
+        print(f"polytrope {_run_head(r)}  |dE|/E0 at the outputs {r['dE_sync']:.2e} (end {r['dE_end']:+.2e}, "
+              f"max {r['dE_max']:.2e})  dR_s/R_s {r['dr_s']:+.4f}  drho_c/rho_c {r['drho_c']:+.4f}"
+              f"{_block_tail(r)}", flush=True)
     b, g = rows
     print(f"  block / global: {_cost_ratios(b, g)}; R_s "
           f"{b['r_s'] / g['r_s'] - 1:+.2e}, rho_c {b['rho_c'] / g['rho_c'] - 1:+.2e} relative to global")
