@@ -120,10 +120,15 @@ def sedov_case(args, scheme, volume, deposit, extra) -> dict:
     m = measure(cfg, state)
     ent = hot_centre_entropy(start, state, cfg.eos.gamma)
     de, ekin = energy_drift(out)
-    return {"scene": f"sedov {args.nside}^3 {deposit}", "scheme": scheme, "volume": volume,
-            "L1": m["l1_density"], "shock_err": m["shock_radius_error"],
-            "entropy_hot": ent["entropy_hot_ratio"], "ekin_e": ekin, "dE": de,
-            "steps": steps, "wall": wall}
+    row = {"scene": f"sedov {args.nside}^3 {deposit}", "scheme": scheme, "volume": volume,
+           "L1": m["l1_density"], "shock_err": m["shock_radius_error"],
+           "entropy_hot": ent["entropy_hot_ratio"], "ekin_e": ekin, "dE": de,
+           "steps": steps, "wall": wall}
+    if state.has("rho_sum"):   # continuity density: the L1 of the same particles' kernel sum
+        summed = state.copy()
+        summed.rho[:] = state.rho_sum
+        row["L1_sum"] = measure(cfg, summed)["l1_density"]
+    return row
 
 
 def polytrope_case(args, scheme, volume, star, extra) -> dict:

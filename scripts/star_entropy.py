@@ -13,6 +13,9 @@ n = 5/2 polytrope with generalised volumes; the README's figures come from it).
     # own density (central drift): by decile, and the energy an adiabatic energy equation
     # (du/dt of the density) would gain per second against the momentum equation's work
     .venv/bin/python scripts/star_entropy.py work SNAPSHOT NAMELIST [--set ...]
+    # a continuity-density run's snapshots: the integrated rho against the kernel sum of the
+    # same particles (SummationDensities), median and scatter of ln(rho/rho_sum) by decile
+    .venv/bin/python scripts/star_entropy.py density RUN_DIR
 
 The namelist is the run's (its &sph, &eos, &viscosity, &gravity are used; ``--set`` overrides
 keys, e.g. ``--set viscosity.alpha=0 --set sph.volume_weights=crossed``).
@@ -160,6 +163,23 @@ def sorting(args) -> None:
             print(f"corr(ln A above its shell's at {t:.2f}, outward move in mass rank to {t2:.2f}) = {c:+.3f}")
 
 
+def density(args) -> None:
+    from pysph_iad.io.snapshot import read_snapshot
+    snaps = sorted(Path(args.run_dir).glob("snapshot_*.hdf5"))
+    if not snaps:
+        raise SystemExit("no snapshots")
+    for p in snaps:
+        st, _ = read_snapshot(p)
+        if not st.has("rho_sum"):
+            raise SystemExit(f"{p}: no SummationDensities (not a continuity-density run)")
+        o = np.argsort(st.ids)
+        _, q = _deciles(st, o)
+        lq = np.log(st.rho[o] / st.rho_sum[o])
+        print(f"t = {st.time:6.2f}  median rho/rho_sum by decile",
+              " ".join(f"{np.exp(np.median(lq[i])):.3f}" for i in q),
+              "| std ln(rho/rho_sum)", " ".join(f"{np.std(lq[i]):.3f}" for i in q))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -178,8 +198,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", action="append", default=[])
     p = sub.add_parser("sorting")
     p.add_argument("run_dir")
+    p = sub.add_parser("density")
+    p.add_argument("run_dir")
     args = ap.parse_args(argv)
-    {"rates": rates, "scatter": scatter, "sorting": sorting, "work": work}[args.cmd](args)
+    {"rates": rates, "scatter": scatter, "sorting": sorting, "work": work,
+     "density": density}[args.cmd](args)
     return 0
 
 
