@@ -14,7 +14,8 @@ n = 5/2 polytrope with generalised volumes; the README's figures come from it).
     # (du/dt of the density) would gain per second against the momentum equation's work
     .venv/bin/python scripts/star_entropy.py work SNAPSHOT NAMELIST [--set ...]
     # a continuity-density run's snapshots: the integrated rho against the kernel sum of the
-    # same particles (SummationDensities), median and scatter of ln(rho/rho_sum) by decile
+    # same particles (SummationDensities), median and scatter of ln(rho/rho_sum) by decile,
+    # and E_kin/E_int with each decile's share of E_kin
     .venv/bin/python scripts/star_entropy.py density RUN_DIR
 
 The namelist is the run's (its &sph, &eos, &viscosity, &gravity are used; ``--set`` overrides
@@ -175,9 +176,13 @@ def density(args) -> None:
         o = np.argsort(st.ids)
         _, q = _deciles(st, o)
         lq = np.log(st.rho[o] / st.rho_sum[o])
+        ek = 0.5 * st.mass[o] * (st.vel[o] ** 2).sum(1)
+        share = [ek[i].sum() / ek.sum() if ek.sum() > 0 else 0.0 for i in q]
         print(f"t = {st.time:6.2f}  median rho/rho_sum by decile",
               " ".join(f"{np.exp(np.median(lq[i])):.3f}" for i in q),
-              "| std ln(rho/rho_sum)", " ".join(f"{np.std(lq[i]):.3f}" for i in q))
+              "| std ln(rho/rho_sum)", " ".join(f"{np.std(lq[i]):.3f}" for i in q),
+              f"| E_kin/E_int {ek.sum() / (st.mass * st.u).sum():.2e}, share by decile",
+              " ".join(f"{x:.2f}" for x in share))
 
 
 def main(argv: list[str] | None = None) -> int:
