@@ -268,7 +268,9 @@ class GravityConfig:
     quadrupole: bool = param(True, doc="Whether tree nodes carry quadrupole moments (else "
                              "monopoles only).")
     correction: bool = param(True, doc="Whether to add the Price & Monaghan (2007) term that "
-                             "makes the h-adaptive softening conservative.")
+                             "makes the h-adaptive softening conservative (with &sph density = "
+                             "'continuity', where h follows the integrated rho, its exact "
+                             "counterpart: a continuity pair form with P_g = rho^2 (G/2) zeta).")
     tree: str = param("octree", choices=("octree", "shared"),
                       doc="Which tree the gravity walk uses: 'octree' (built for gravity each "
                       "step) or 'shared' (the step's neighbour k-d tree, no second build; more "

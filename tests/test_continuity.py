@@ -9,7 +9,8 @@ the leapfrog's level (where with the summation density the IAD divergence is not
 rate and the entropy drifts: README "Continuity density"); the set-up and relaxation
 evaluations start it from the summation density; a restart is bit-exact; a run's energy error
 is the integrator's; the 16^3 Sedov blast keeps the hot centre and lowers IAD0's L1; a bad
-integrated rho fails loudly; the keys are validated.
+integrated rho fails loudly; the keys are validated; with self-gravity the softening's
+dependence on the integrated rho is conserved exactly (the gravity term's continuity form).
 """
 from __future__ import annotations
 
@@ -266,3 +267,48 @@ def test_delta_diffusion_of_the_experiment_spares_a_linear_stratification() -> N
     scale = 0.1 * np.median(state.h * state.cs) * 0.3 / np.median(state.h)
     assert np.abs(linear).max() < 1e-9 * scale
     assert np.corrcoef(noisy, noise)[0, 1] < -0.5
+
+
+def _gas_sphere():
+    """A jittered lattice ball (radius 0.45, ~1000 particles) in motion, cold enough to be
+    bound (G = 1, total mass 1)."""
+    from pysph_iad.state import ParticleState
+    st = lattice_state(3, 14, jitter=0.3, seed=3, nb=60, vel_scale=0.3)
+    keep = np.linalg.norm(st.pos, axis=1) < 0.45
+    n = int(keep.sum())
+    return ParticleState(pos=st.pos[keep], vel=st.vel[keep], mass=np.full(n, 1.0 / n),
+                         u=0.1 * st.u[keep], h=st.h[keep], ids=np.arange(n))
+
+
+@pytest.mark.parametrize("correction", [True, False])
+def test_self_gravity_energy_closes_on_the_integrated_density(correction) -> None:
+    """With h = eta (m/rho)^(1/3) of the integrated rho, E_pot depends on rho through the
+    softening; the gravity term's continuity correction (a continuity pair form with P_g =
+    rho^2 (G/2) zeta) is that dependence's exact counterpart: sum m v.a + sum m du/dt +
+    dE_pot/dt (central difference along the motion, rho by its rate, direct summation) is
+    measured at 1.2e-5 of dE_pot/dt, where the h part is 5.3% of it; with &gravity correction
+    off the residual is that h part (what drove the n = 3/2 star's |dE|/E0 of 2.9e-3 over 100 s,
+    now 9e-6: README "Continuity density")."""
+    st = _gas_sphere()
+    s = solver(3, "iad0", periodic=False, nb=60, sph=CONT, viscosity=INVISCID,
+               gravity={"enabled": True, "gconst": 1.0, "correction": correction})
+    g = s.term("gravity").gravity
+    g.tree = lambda pos, mass, h, out=None, mask=None: g.direct(pos, mass, h)   # no tree error
+    integrated(st, s)
+    assert np.all(st.h < s.search.hmax)
+    kin = float(np.sum(st.mass * np.einsum("ij,ij->i", st.vel_pred, st.acc)))
+    du = float(np.sum(st.mass * st.dudt))
+
+    def epot(eps: float, fixed_h: bool = False) -> float:
+        rho = st.rho * np.exp(eps * st.drhodt / st.rho)
+        h = st.h if fixed_h else s.eta * (st.mass / rho) ** (1.0 / 3.0)
+        return g.direct(st.pos + eps * st.vel_pred, st.mass, h).epot
+
+    e = 1e-6
+    dw = (epot(e) - epot(-e)) / (2 * e)
+    h_part = dw - (epot(e, True) - epot(-e, True)) / (2 * e)
+    assert abs(h_part) > 0.02 * abs(dw)
+    if correction:
+        assert abs(kin + du + dw) < 1e-3 * abs(h_part)
+    else:
+        assert abs(kin + du + dw) > 0.5 * abs(h_part)

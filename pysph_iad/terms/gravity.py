@@ -10,7 +10,15 @@ groups with no active member are skipped), as Phantom and GADGET do; the correct
 is computed for the active particles and their halo (whose lists, h, rho and Omega are
 fresh), its acceleration for the active ones. The inactive particles keep the acc and phi of
 their last evaluation: mid-block, E_pot = 0.5 sum m phi mixes potentials of different
-times; at a block's end every particle is active, so it is exact there."""
+times; at a block's end every particle is active, so it is exact there.
+
+With continuity density (``&sph density = 'continuity'``) h follows the integrated rho, not
+the positions, so E_pot depends on rho through the softening: dE_pot/dt has the term
+sum_a (G/2) m_a zeta_a drho_a/dt (zeta_a = (dh_a/drho_a) sum_b m_b dphi(r_ab, h_a)/dh_a, the
+correction's). Its exact counterpart is then not Price & Monaghan's force but the continuity
+pair form with the pressure-like P_g = rho^2 (G/2) zeta (the same pair loop as the hydro's,
+no viscosity, its du/dt dropped: the energy is E_pot's), so that sum m v.a of that force is
+minus that term and the energy closes (``correction`` switches it the same way)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -51,11 +59,37 @@ class SelfGravity(Term):
         else:
             g = self.gravity.tree(state.pos, state.mass, state.h)
         state.acc += g.acc
-        if self.correction:
+        if self.correction and geo.continuity:
+            self._continuity_correction(state, geo)
+        elif self.correction:
             s = geo.search
             state.acc += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
                                                  state.omega, s.noff, s.nnb, s.nlist)[0]
         state.phi[:] = g.phi
+
+    def _continuity_correction(self, state: ParticleState, geo: Geometry) -> None:
+        """The softening's rho dependence with an integrated rho (module doc): zeta from the
+        correction pass (no acceleration), then the continuity pair form with P_g."""
+        from pysph_iad import _core
+        n, s, d = state.n, geo.search, geo.domain
+        none = np.zeros(n, dtype=np.int32)
+        zeta = np.zeros(n)
+        acc = np.zeros((n, 3))
+        if n:
+            _core.gravity_correction(np.ascontiguousarray(state.pos).T, state.mass, state.h,
+                                     state.rho, state.omega, s.noff, s.nnb, s.nlist,
+                                     self.gravity.kernel.table, self.gravity.table, self.gravity.G,
+                                     np.ones(n, dtype=np.int32), none, acc.T, zeta)
+        zeta[state.h >= s.hmax] = 0.0          # h held at its bound does not follow rho
+        pg = state.rho * state.rho * (0.5 * self.gravity.G) * zeta
+        ones, scratch = np.ones(n), np.zeros(n)
+        acc[:] = 0.0
+        _core.forces(d.ndim, state.pos.T, state.vel_pred.T, state.mass, state.rho, state.h,
+                     state.omega, pg, state.cs, geo.cij, s.noff, s.nnb, s.nlist, d.boxsize,
+                     d.periodic, geo.kernel.table, geo.scheme_id, 0.0, 0.0, acc.T, np.zeros(n),
+                     np.zeros(n), ones, 0, 0, 1, state.mass / state.rho, -1.0, -1.0,
+                     scratch, geo.active(n), np.zeros(n))
+        state.acc += acc
 
     def _apply_active(self, state: ParticleState, geo: Geometry) -> None:
         """A partial evaluation (block steps): acc and phi of the active particles only."""
