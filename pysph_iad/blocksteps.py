@@ -62,7 +62,7 @@ import numpy as np
 
 from pysph_iad import _core
 from pysph_iad.errors import RuntimeFailure
-from pysph_iad.fields import BLOCK_FIELDS
+from pysph_iad.fields import BLOCK_CONTINUITY_FIELDS, BLOCK_FIELDS
 from pysph_iad.state import ParticleState
 from pysph_iad.step import ForceReport, Step
 
@@ -158,6 +158,12 @@ def unsupported(step: Step) -> str:
     return ""
 
 
+def bin_fields(step: Step) -> tuple[str, ...]:
+    """The per-particle bin state a run on block steps carries (and a mid-block restart
+    reads): BLOCK_FIELDS, and with continuity density the rate of ln rho of each step."""
+    return BLOCK_FIELDS + (BLOCK_CONTINUITY_FIELDS if step.continuity else ())
+
+
 def _steplen(level: np.ndarray) -> np.ndarray:
     return np.left_shift(np.int64(1), (LEVELS - level).astype(np.int64))
 
@@ -203,7 +209,7 @@ def begin(state: ParticleState, step: Step, length: float) -> Block:
     particle's step limit with the limiter (:func:`initialise`) and a block of ``length``
     (the driver does the same steps around its restarts and outputs; tests and benchmarks
     that drive :func:`block_substep` themselves start with this)."""
-    state.ensure_fields(BLOCK_FIELDS)
+    state.ensure_fields(bin_fields(step))
     step.compute(state)
     initialise(state, step)
     return start_block(state, state.time, length)
@@ -276,10 +282,13 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     # active ones are evaluated afresh below); v and u of everyone predicted to T1 from the
     # middle of its step; active: the steps that end at T1
     d = step.domain
+    rho_closed = new.rho.copy() if step.continuity else None
     _core.block_drift(d.ndim, T, T1, block.t_start, block.length, float(TICKS), d.box_lo,
                       d.boxsize, d.periodic, new.tick0, new.tick1, new.pos.T, new.vel.T,
                       new.acc.T, new.u, new.dudt, new.rho, new.drhodt, new.h, new.cij.T,
                       new.vel_pred.T, new.u_pred, new.active)
+    if step.continuity:
+        _continuity_drift(new, block, T, T1, rho_closed)
     block.tick = T1
     new.time = block.now
     new.step = state.step + 1
@@ -297,6 +306,8 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     half = 0.5 * (block.time(new.tick1[act]) - block.time(new.tick0[act]))
     new.vel[act] += half[:, None] * new.acc[act]
     new.u[act] += half * new.dudt[act]
+    if step.continuity:     # ln rho's closing kick with the new rate (the global KDK's)
+        new.rho[act] = new.rho_half[act] * np.exp(half * new.drhodt[act] / new.rho[act])
     _new_limits(new, step, act)
     want = level_for(new.dt_limit[act], block.length)
     # up (a longer step) only to a level whose steps start at T1: T1 a multiple of its length
@@ -312,6 +323,24 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     block.t_eval += t_after - t_mid
     block.t_book += (t_mid - t_start) + (time.perf_counter() - t_after)
     return new, report, dt, int(act.size)
+
+
+def _continuity_drift(state: ParticleState, block: Block, T: int, T1: int,
+                      rho_closed: np.ndarray) -> None:
+    """Continuity density: ln rho by each particle's own kick-drift-kick, as u. A step that
+    opens at T takes its rate from the closed rho and drho/dt of its last evaluation and
+    kicks rho_half = rho exp(rate (t1 - t0)/2); every particle's rho is then its prediction
+    at T1, rho_half exp((t(T1) - t_mid) rate) (at t1 the global KDK's predicted value), which
+    replaces block_drift's multiplicative drift."""
+    t0 = block.time(state.tick0)
+    t1 = block.time(state.tick1)
+    opening = state.tick0 == T
+    if opening.any():
+        rate = state.drhodt[opening] / rho_closed[opening]
+        state.rho_rate[opening] = rate
+        state.rho_half[opening] = rho_closed[opening] * np.exp(0.5 * (t1 - t0)[opening] * rate)
+    lag = block.time(T1) - 0.5 * (t0 + t1)
+    state.rho[:] = state.rho_half * np.exp(lag * state.rho_rate)
 
 
 def wake(state: ParticleState, step: Step, block: Block, act: np.ndarray) -> int:
@@ -336,6 +365,8 @@ def wake(state: ParticleState, step: Step, block: Block, act: np.ndarray) -> int
     dv = delta[:, None] * state.acc[woken]
     state.vel[woken] += dv
     state.u[woken] += delta * state.dudt[woken]
+    if step.continuity:      # ln rho's opening kick shortened the same way
+        state.rho_half[woken] *= np.exp(delta * state.rho_rate[woken])
     state.pos[woken] = step.domain.wrap(state.pos[woken] + drifted[:, None] * dv)
     state.level[woken] = k
     state.tick1[woken] = t1

@@ -96,8 +96,9 @@ class SphConfig:
         "Omega = 1; the summation density starts it (set-up, relaxation) and is written as "
         "SummationDensities). Meant for scheme = 'iad0', whose divergence is linear-exact (std, "
         "iad0_vector and hybrid lose a blast with it), and for blasts, shocks and instabilities: "
-        "it does not hold a star over many periods (README \"Continuity density\"). Global time "
-        "steps and standard volumes only.")
+        "it does not hold a star over many periods (README \"Continuity density\"). Standard "
+        "volumes only; on block steps (&timestep individual) each particle's ln rho has its own "
+        "kick-drift-kick, as u.")
     volume: str = param("standard", choices=("standard", "generalised"),
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
         "k_a = sum_b X_b W_ab(h_a), rho_a = m_a/V_a: Cabezon et al. 2017, SPHYNX), used in the "

@@ -139,7 +139,7 @@ class Run:
             # a snapshot of a global-step run (or an older one) has no bin state: block steps
             # then start afresh from it (a new block at its time) instead of asking for it
             from_global = self.individual and not blocksteps.has_bin_state(restart)
-            block_fields = blocksteps.BLOCK_FIELDS if self.individual and not from_global else ()
+            block_fields = blocksteps.bin_fields(self.step) if self.individual and not from_global else ()
             state, meta = read_snapshot(restart, (*self.step.fields, *self.scene.fields,
                                                   *(f for f in block_fields if f != "active")))
             if self.check_memory:
@@ -151,10 +151,15 @@ class Run:
             snap_index = int(meta.meta.get("SnapshotIndex", 0)) + 1
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
             if self.individual:
-                state.ensure_fields(blocksteps.BLOCK_FIELDS)
+                state.ensure_fields(blocksteps.bin_fields(self.step))
                 self.block = Block.from_meta(meta.meta)
                 if from_global:
-                    report = self.step.compute(state)
+                    if self.step.continuity:   # the integrated rho as the snapshot has it
+                        state.vel_pred[:] = state.vel
+                        state.u_pred[:] = state.u
+                        report = self.step.compute(state, predicted=True)
+                    else:
+                        report = self.step.compute(state)
                     blocksteps.initialise(state, self.step)
                     state.dt = report.dt
                     self.log(f"{restart.name} has no block-step state (a global-step run): "
@@ -167,7 +172,7 @@ class Run:
             state = self.scene.setup(cfg, self.outdir)
             state.ensure_fields(self.scene.fields)
             if self.individual:
-                state.ensure_fields(blocksteps.BLOCK_FIELDS)
+                state.ensure_fields(blocksteps.bin_fields(self.step))
             snap_index = 0
             self.outdir.mkdir(parents=True, exist_ok=True)
             diag = DiagnosticsFile(self.outdir / "diagnostics.csv")

@@ -210,9 +210,19 @@ CONTINUITY_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
     Field("rho_sum", np.float64, _S, "derived", "SummationDensities", "mass / length^3",
           dims=DENSITY, doc="continuity density: the kernel-summation density at the particle's h "
           "(the drift of the integrated rho from it)"),
-    Field("rho_half", np.float64, _S, "scratch", None, "mass / length^3",
-          doc="continuity density: the integrator's half-step density"),
+    Field("rho_half", np.float64, _S, "restart", "HalfStepDensities", "mass / length^3",
+          dims=DENSITY, kept=True,
+          doc="continuity density: the integrator's half-step density (block steps: the value "
+          "after the opening kick of the particle's current step)"),
 )) + ("drhodt",)
+#: Continuity density on block steps: the rate of ln rho each particle's current step was
+#: opened with (its predictions within the step, rho = rho_half exp((t - t_mid) rate), read it).
+BLOCK_CONTINUITY_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("rho_rate", np.float64, _S, "restart", "DensityLogRates", "1 / time",
+          dims=(0.0, 0.0, -1.0, 0.0, 0.0), kept=True,
+          doc="continuity density on block steps: d ln rho/dt of the particle's current step "
+          "(its opening kick's)"),
+))
 #: The block (individual) time steps' bookkeeping (``&timestep individual``): a run carries
 #: them only then. A particle's current step runs from tick ``tick0`` to ``tick1`` of the
 #: block (a power-of-two subdivision of the block's length, :mod:`pysph_iad.blocksteps`);

@@ -60,11 +60,6 @@ def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
             and built["gravity"].enabled and any(built["domain"].periodic[:built["domain"].ndim]):
         problems.add("gravity", "enabled", "self-gravity needs an open box: set &domain periodic "
                      "= .false. on every axis")
-    if built["sph"] is not None and built["timestep"] is not None \
-            and built["sph"].density == "continuity" and built["timestep"].individual:
-        problems.add("sph", "density", "'continuity' integrates rho on global steps: set &timestep "
-                     "individual = .false. (block steps predict an inactive particle's rho, they "
-                     "do not integrate it)")
     if problems:
         raise problems.error(path)
     cfg = Config(**built, scene=scene, path=path, text=text)

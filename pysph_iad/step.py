@@ -361,26 +361,52 @@ class Step:
         t["lists"] += time.perf_counter() - t0
         return exact
 
-    def _continuity_geometry(self, state: ParticleState, t: dict[str, float]) -> bool:
+    def _continuity_geometry(self, state: ParticleState, t: dict[str, float],
+                             sorted_: bool = False) -> bool:
         """Continuity density: rho is the integrator's; tree (the state put in its order), h =
         eta (m/rho)^(1/d) (bounded by the solve's h_max), Omega = 1, the exact lists, and the
-        summation density at that h with the neighbour count in one pass. No h solve."""
+        summation density at that h with the neighbour count in one pass. No h solve. A partial
+        evaluation (block steps: ``self.act``, the tree refitted by the caller) lists the
+        active particles and their halo, and gives those their rho_sum and count; every h
+        follows its particle's (predicted) rho."""
         s, d = self.search, self.domain
-        t0 = time.perf_counter()
-        s.sort(state)
-        t["tree"] = time.perf_counter() - t0
+        if not sorted_:
+            t0 = time.perf_counter()
+            s.sort(state)
+            t["tree"] = time.perf_counter() - t0
         if not (np.all(np.isfinite(state.rho)) and state.rho.min() > 0.0):
             raise RuntimeFailure("continuity density: a non-positive or non-finite integrated rho")
         t0 = time.perf_counter()
         np.minimum(self.eta * (state.mass / state.rho) ** (1.0 / d.ndim), s.hmax, out=state.h)
         state.omega[:] = 1.0
         s.hratio_max, s.nfloor = 1.0, 0
-        s.lists(state, 1.0)
-        self.geo_act = None
+        geo_act = None
+        if self.act is None:
+            s.lists(state, 1.0)
+        else:
+            mask = np.zeros(state.n, dtype=np.int32)
+            mask[self.act - 1] = 1
+            if self.halo:
+                s.lists(state, 1.0, mask, reserve=True)
+                member = s.list_members(self.act) >= 0
+                member[self.act - 1] = False
+                s.extend(state, 1.0, np.flatnonzero(member), mask)
+            else:
+                s.lists(state, 1.0, mask)
+            geo_act = (np.flatnonzero(mask) + 1).astype(np.int32)
+        self.geo_act = geo_act
         t["lists"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        _core.density_at_h(d.ndim, state.pos.T, state.mass, state.h, s.noff, s.nnb, s.nlist,
-                           d.boxsize, d.periodic, self.kernel.table, state.rho_sum, state.nneigh)
+        if geo_act is None:
+            _core.density_at_h(d.ndim, state.pos.T, state.mass, state.h, s.noff, s.nnb, s.nlist,
+                               d.boxsize, d.periodic, self.kernel.table, state.rho_sum, state.nneigh)
+        else:       # the others have no list here: they keep their last sum and count
+            rho_sum, nneigh = state.rho_sum.copy(), state.nneigh.copy()
+            _core.density_at_h(d.ndim, state.pos.T, state.mass, state.h, s.noff, s.nnb, s.nlist,
+                               d.boxsize, d.periodic, self.kernel.table, rho_sum, nneigh)
+            sel = geo_act - 1
+            state.rho_sum[sel] = rho_sum[sel]
+            state.nneigh[sel] = nneigh[sel]
         t["density"] = time.perf_counter() - t0
         return True
 
@@ -480,16 +506,16 @@ class Step:
             state.u_pred[:] = state.u
         t: dict[str, float] = {}
         self.act = self.geo_act = None
-        if partial and self.continuity:
-            raise ValueError("continuity density runs on global steps (block steps predict an "
-                             "inactive particle's rho, they do not integrate it)")
         if partial:
             t0 = time.perf_counter()
             # the state in tree order before the active list
             self.search.refit(state, 2.0 * SLACK * float(np.mean(state.h)), TREE_GROW, rebuild=not refit)
             t["tree"] = time.perf_counter() - t0
             self.act = (np.flatnonzero(state.active) + 1).astype(np.int32)
-            exact = self._geometry(state, t, sorted_=True)
+            if self.continuity:
+                exact = self._continuity_geometry(state, t, sorted_=True)
+            else:
+                exact = self._geometry(state, t, sorted_=True)
             self._eos(state, t)
             nfall = self._iad_pass(state, t, exact)
         elif self.moves_particles:

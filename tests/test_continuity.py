@@ -165,9 +165,9 @@ def test_a_bad_integrated_density_fails_loudly() -> None:
 def test_continuity_keys_are_validated() -> None:
     with pytest.raises(ConfigError, match="density"):
         config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' volume='generalised' /")
-    with pytest.raises(ConfigError, match="density.*individual|individual.*density"):
-        config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' / "
-                         "&timestep individual=.true. /")
+    # block steps are supported (tests/test_continuity_blocks.py)
+    assert config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' / "
+                            "&timestep individual=.true. /").timestep.individual
     with pytest.raises(ConfigError, match="density"):
         config_from_text("&run scene='sedov' t_end=1 / &sph density='integrated' /")
 

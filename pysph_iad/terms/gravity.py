@@ -60,26 +60,29 @@ class SelfGravity(Term):
             g = self.gravity.tree(state.pos, state.mass, state.h)
         state.acc += g.acc
         if self.correction and geo.continuity:
-            self._continuity_correction(state, geo)
+            state.acc += self._continuity_correction(state, geo)
         elif self.correction:
             s = geo.search
             state.acc += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
                                                  state.omega, s.noff, s.nnb, s.nlist)[0]
         state.phi[:] = g.phi
 
-    def _continuity_correction(self, state: ParticleState, geo: Geometry) -> None:
+    def _continuity_correction(self, state: ParticleState, geo: Geometry) -> np.ndarray:
         """The softening's rho dependence with an integrated rho (module doc): zeta from the
-        correction pass (no acceleration), then the continuity pair form with P_g."""
+        correction pass (no acceleration), then the continuity pair form with P_g. With block
+        steps zeta for the active particles and their halo (fresh lists), the force for the
+        active ones; returns that acceleration (zero for the others)."""
         from pysph_iad import _core
         n, s, d = state.n, geo.search, geo.domain
         none = np.zeros(n, dtype=np.int32)
+        zmask = np.ones(n, dtype=np.int32) if geo.geo_act is None else _mask(n, geo.geo_act)
         zeta = np.zeros(n)
         acc = np.zeros((n, 3))
         if n:
             _core.gravity_correction(np.ascontiguousarray(state.pos).T, state.mass, state.h,
                                      state.rho, state.omega, s.noff, s.nnb, s.nlist,
                                      self.gravity.kernel.table, self.gravity.table, self.gravity.G,
-                                     np.ones(n, dtype=np.int32), none, acc.T, zeta)
+                                     zmask, none, acc.T, zeta)
         zeta[state.h >= s.hmax] = 0.0          # h held at its bound does not follow rho
         pg = state.rho * state.rho * (0.5 * self.gravity.G) * zeta
         ones, scratch = np.ones(n), np.zeros(n)
@@ -89,7 +92,7 @@ class SelfGravity(Term):
                      d.periodic, geo.kernel.table, geo.scheme_id, 0.0, 0.0, acc.T, np.zeros(n),
                      np.zeros(n), ones, 0, 0, 1, state.mass / state.rho, -1.0, -1.0,
                      scratch, geo.active(n), np.zeros(n))
-        state.acc += acc
+        return acc
 
     def _apply_active(self, state: ParticleState, geo: Geometry) -> None:
         """A partial evaluation (block steps): acc and phi of the active particles only."""
@@ -102,7 +105,9 @@ class SelfGravity(Term):
             g = self.gravity.tree(state.pos, state.mass, state.h, mask=mask)
         # the sums in the full evaluation's order (hydro + tree, then + correction): bit for bit
         state.acc[a] += g.acc[a]
-        if self.correction:
+        if self.correction and geo.continuity:
+            state.acc[a] += self._continuity_correction(state, geo)[a]
+        elif self.correction:
             s = geo.search
             zmask = mask if geo.geo_act is None else _mask(n, geo.geo_act)
             state.acc[a] += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
