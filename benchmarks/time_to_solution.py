@@ -2,7 +2,8 @@
 optionally Phantom's sedov run in a scratch folder, one after the other.
 
     .venv/bin/python benchmarks/time_to_solution.py [--sizes 32,64] [--threads 2]
-        [--phantom /tmp/phantom/run32]   # a folder holding phantom and its sedov.in
+        [--density summation|continuity] [--phantom /tmp/phantom/run32]
+        # --phantom: a folder holding phantom and its sedov.in
 
 Prints, per size and mode: wall time, steps (substeps for block steps), particle updates (the
 number of single-particle force evaluations: N per global step, the active count per
@@ -46,11 +47,15 @@ CRITERION = {"courant": 0.3, "force": 0.1}
 
 
 def sedov(nside: int, individual: bool, threads: int, scheme: str = "iad0",
-          courant: float = CRITERION["courant"], force: float = CRITERION["force"]) -> dict:
+          courant: float = CRITERION["courant"], force: float = CRITERION["force"],
+          density: str = "summation") -> dict:
     text = sedov_text(nside, scheme).replace("  courant = 0.2", f"  courant = {courant}").replace(
         "  force = 0.25", f"  force = {force}").replace(
         "  signal = 'particle'\n  individual = .false.",
         f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}")
+    if density != "summation":
+        text = text.replace(f"  scheme = '{scheme}'", f"  scheme = '{scheme}'\n  density = '{density}'")
+        assert f"density = '{density}'" in text
     # outputs (block ends: every particle synchronised) as shipped, every 0.02
     text = text.replace("  dt_snap = 0.05", "  dt_snap = 0.02")
     cfg = config_from_text(text, f"<sedov {nside}>")
@@ -101,6 +106,8 @@ def main() -> None:
     ap.add_argument("--limiter", type=float, default=None,
                     help="the gathered limiter's factor (pysph_iad.blocksteps.LIMITER, 2 as shipped)")
     ap.add_argument("--no-global", action="store_true", help="the block-step run only")
+    ap.add_argument("--density", choices=("summation", "continuity"), default="summation",
+                    help="&sph density of our runs (continuity: the integrated rho)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="measure each size this many times, ours and Phantom alternating")
     args = ap.parse_args()
@@ -110,7 +117,8 @@ def main() -> None:
     rows = []
     for nside in [int(s) for s in args.sizes.split(",")] * max(1, args.repeat):
         for individual in ((True,) if args.no_global else (True, False)):
-            r = sedov(nside, individual, args.threads, courant=args.courant, force=args.force)
+            r = sedov(nside, individual, args.threads, courant=args.courant, force=args.force,
+                      density=args.density)
             rows.append(r)
             print(f"sedov {nside}^3 {r['mode']:10s} wall {r['wall']:7.1f} s  steps {r['steps']:5d}  "
                   f"updates {r['updates']:10d} ({r['updates'] / nside**3:6.1f} N)  L1 {r['l1']:.4f}  "

@@ -186,6 +186,22 @@ subroutine density_at_h(n, ndim, pos, mass, h, noff, nnb, nl, nlist, boxsize, pe
                      rho_sum, nneigh)
 end subroutine density_at_h
 
+subroutine continuity_diffusion(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nl, nlist, &
+                                boxsize, periodic, ntab, tab, kappa, nact, act, rate)
+  ! d ln rho/dt of the continuity density's ell diffusion for act(1:nact) (sph_density)
+  use sph_density, only: diffusion => continuity_diffusion
+  implicit none
+  integer, intent(in) :: n, ndim, nl, ntab, periodic(3), nact
+  integer, intent(in) :: act(nact)
+  real(8), intent(in) :: pos(3, n), mass(n), rho(n), rho_sum(n), h(n), q(n), cs(n)
+  real(8), intent(in) :: boxsize(3), tab(4, ntab), kappa
+  integer(8), intent(in) :: noff(n + 1)
+  integer, intent(in) :: nnb(n), nlist(nl)
+  real(8), intent(inout) :: rate(n)
+  call diffusion(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nlist, nl, boxsize, periodic, &
+                 ntab, tab, kappa, nact, act, rate)
+end subroutine continuity_diffusion
+
 subroutine neighbour_lists(n, pos, h, maxnode, nnode, node_lo, node_hi, node_start, node_end, &
                            node_child, node_hmax, boxsize, periodic, slack, noff, nnb, nl, nlist, &
                            novf, mask)

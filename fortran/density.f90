@@ -22,7 +22,7 @@ module sph_density
   use sph_tree, only: tree_gather, min_image
   implicit none
   private
-  public :: density_h, density_at_h
+  public :: density_h, density_at_h, continuity_diffusion
 
   real(dp), parameter :: search_slack = 1.15_dp   ! gather radius = 2 h * slack: room for h to grow
   integer, parameter :: newton_iter = 30, bisect_iter = 80
@@ -247,6 +247,55 @@ contains
     end do
     !$omp end parallel do
   end subroutine density_at_h
+
+  !> Continuity density's diffusion of ell = ln(rho/rho_sum) (&sph continuity_diffusion =
+  !> kappa): for the particles act(1:nact),
+  !>   rate_a = (1/q_a) sum_b m_b qh_ab Wbar_ab / rhobar_ab * kappa ch_ab / hbar_ab * (ell_b - ell_a)
+  !> with q = P/rho, qh and ch the pair's harmonic means of q and of the sound speed, rhobar,
+  !> hbar the arithmetic ones and Wbar the mean of W(r_ab, h_a) and W(r_ab, h_b):
+  !> d ln rho_a/dt gains rate_a (and du_a/dt q_a rate_a, adiabatic). m_a q_a rate_a is a sum of
+  !> pair terms antisymmetric in (a, b), so sum_a m_a q_a rate_a = 0: the energy is unchanged
+  !> exactly, and only ell's particle-scale part is damped (a smooth ell diffuses at the rate
+  !> kappa c h / lambda^2 of its wavelength lambda). Over the symmetric lists (every b /= a
+  !> with r_ab < 2 max(h_a, h_b)); the sums do not depend on the thread count.
+  subroutine continuity_diffusion(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nlist, &
+                                  nl, boxsize, periodic, ntab, tab, kappa, nact, act, rate)
+    integer, intent(in) :: n, ndim, nl, ntab, periodic(3), nact
+    integer, intent(in) :: act(nact)
+    real(dp), intent(in) :: pos(3, n), mass(n), rho(n), rho_sum(n), h(n), q(n), cs(n)
+    real(dp), intent(in) :: boxsize(3), tab(4, ntab), kappa
+    integer(8), intent(in) :: noff(n + 1)
+    integer, intent(in) :: nnb(n), nlist(nl)
+    real(dp), intent(inout) :: rate(n)
+    integer :: a, b, ia
+    integer(8) :: k
+    real(dp) :: dx(3), r, wa, wb, dw, ella, s, hab
+    !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
+    !$omp shared(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nlist, boxsize, periodic, &
+    !$omp        ntab, tab, kappa, nact, act, rate) &
+    !$omp private(a, b, ia, k, dx, r, wa, wb, dw, ella, s, hab)
+    do ia = 1, nact
+      a = act(ia)
+      ella = log(rho(a)/rho_sum(a))
+      s = 0.0_dp
+      do k = noff(a) + 1, noff(a) + nnb(a)
+        b = nlist(k)
+        dx = pos(:, a) - pos(:, b)
+        call min_image(dx, boxsize, periodic)
+        r = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
+        call kernel_lookup(min(r/h(a), 2.0_dp), ntab, tab, wa, dw)
+        call kernel_lookup(min(r/h(b), 2.0_dp), ntab, tab, wb, dw)
+        hab = 0.5_dp*(h(a) + h(b))
+        ! harmonic means of q and c: a pair of very different gases (a blast's hot bubble and
+        ! the cold gas at its edge) exchanges at the smaller one's rate, not the hot one's
+        s = s + mass(b)*(2.0_dp*q(a)*q(b)/(q(a) + q(b)))*(0.5_dp*(wa/h(a)**ndim + wb/h(b)**ndim)) &
+            /(0.5_dp*(rho(a) + rho(b)))*(kappa*(2.0_dp*cs(a)*cs(b)/(cs(a) + cs(b)))/hab) &
+            *(log(rho(b)/rho_sum(b)) - ella)
+      end do
+      rate(a) = s/q(a)
+    end do
+    !$omp end parallel do
+  end subroutine continuity_diffusion
 
   !> The smallest h (at most hmax, at least hh) with nmin particles, a itself included,
   !> within 2 h: the candidates are regathered until the radius they are complete within

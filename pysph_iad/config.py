@@ -99,6 +99,14 @@ class SphConfig:
         "it does not hold a star over many periods (README \"Continuity density\"). Standard "
         "volumes only; on block steps (&timestep individual) each particle's ln rho has its own "
         "kick-drift-kick, as u.")
+    continuity_diffusion: float = param(0.0, min=0, max=3,
+        doc="Diffusion kappa of ell = ln(rho/rho_sum) with density = 'continuity' (0: none, the "
+        "default): d ln rho_a/dt gains (1/q_a) sum_b m_b q_ab Wbar/rhobar (kappa c_ab/hbar) "
+        "(ell_b - ell_a), q = P/rho (q_ab, c_ab the pair's harmonic means), and du/dt q times it, so the entropy is kept exactly and "
+        "the energy too (the pair terms of m q d ln rho cancel); it damps the particle-scale "
+        "drift of the integrated rho from the kernel sum (at rate ~kappa c/h), which otherwise "
+        "grows and takes a star apart, and leaves the smooth part (README \"Continuity "
+        "density\").")
     volume: str = param("standard", choices=("standard", "generalised"),
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
         "k_a = sum_b X_b W_ab(h_a), rho_a = m_a/V_a: Cabezon et al. 2017, SPHYNX), used in the "
@@ -130,6 +138,9 @@ class SphConfig:
         if self.volume_weights == "atwood" and not self.atwood_max > self.atwood_min:
             return [("atwood_max", f"must exceed atwood_min ({self.atwood_min!r}) when "
                      "volume_weights = 'atwood'")]
+        if self.continuity_diffusion > 0 and self.density != "continuity":
+            return [("continuity_diffusion", "diffuses ln(rho/rho_sum) of an integrated density: "
+                     "set density = 'continuity' (or continuity_diffusion = 0)")]
         if self.density == "continuity" and self.volume != "standard":
             return [("density", "'continuity' integrates rho = m/V with the standard volumes: "
                      "set volume = 'standard' (generalised volumes define rho by their own sum)")]

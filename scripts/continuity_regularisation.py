@@ -66,15 +66,41 @@ def delta_rate(state: ParticleState, step: Step, delta: float) -> np.ndarray:
     return delta * state.h * state.cs * d
 
 
+def ell_diffusion_rate(state: ParticleState, step: Step, kappa: float) -> np.ndarray:
+    """d ln rho_a/dt of the ell diffusion (``ldiff``), ell = ln(rho/rho_sum): a pair exchange
+    (1/(m_a q_a)) sum_b K_ab (ell_b - ell_a) with K_ab = m_a m_b qbar_ab Wbar_ab / (rhobar_ab
+    tau_ab) symmetric, q = P/rho, tau_ab = hbar_ab / (kappa cbar_ab); so sum_a m_a q_a d ln
+    rho_a = 0: with u moved along its adiabat (du = q d ln rho) the energy is unchanged to first
+    order and the entropy exactly, and only ell's particle-scale part is damped."""
+    n = state.n
+    a, b = _pairs(step, n)
+    dx = state.pos[b] - state.pos[a]
+    r = np.sqrt((dx ** 2).sum(1))
+    wa, _ = step.kernel.interpolate(r / state.h[a])
+    wb, _ = step.kernel.interpolate(r / state.h[b])
+    wbar = 0.5 * (wa / state.h[a] ** 3 + wb / state.h[b] ** 3)
+    q = state.pressure / state.rho
+    ell = np.log(state.rho / state.rho_sum)
+    qbar = 0.5 * (q[a] + q[b])
+    rbar = 0.5 * (state.rho[a] + state.rho[b])
+    rate_ab = kappa * 0.5 * (state.cs[a] + state.cs[b]) / (0.5 * (state.h[a] + state.h[b]))
+    k = state.mass[b] * qbar * wbar / rbar * rate_ab           # K_ab / m_a
+    out = np.zeros(n)
+    np.add.at(out, a, k * (ell[b] - ell[a]))
+    return out / q
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("namelist")
     ap.add_argument("--output", required=True)
-    ap.add_argument("--method", choices=("reinit", "delta", "none"), required=True)
+    ap.add_argument("--method", choices=("reinit", "delta", "ldiff", "none"), required=True)
+    ap.add_argument("--kappa", type=float, default=0.3, help="ldiff: rate kappa c/h")
     ap.add_argument("--every", type=int, default=20)
     ap.add_argument("--delta", type=float, default=0.1)
     ap.add_argument("--u", choices=("keep", "adiabat"), default="keep")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--restart", default=None, help="a snapshot to start from")
     args = ap.parse_args()
     steps = {"n": 0}
 
@@ -85,6 +111,8 @@ def main() -> None:
             rho = new.rho_sum.copy()
         elif args.method == "delta":
             rho = new.rho * np.exp(dt * delta_rate(new, step, args.delta) / new.rho)
+        elif args.method == "ldiff":
+            rho = new.rho * np.exp(dt * ell_diffusion_rate(new, step, args.kappa))
         else:
             return new, report
         if args.u == "adiabat":
@@ -96,7 +124,8 @@ def main() -> None:
     cfg = load_config(args.namelist)
     if cfg.sph.density != "continuity":
         raise SystemExit(f"{args.namelist}: set &sph density = 'continuity'")
-    driver.run(cfg, output_dir=args.output, quiet=True, threads=args.threads)
+    driver.run(cfg, output_dir=args.output, quiet=True, threads=args.threads,
+               restart=args.restart)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,11 @@ its target). The next evaluation uses that alpha, so a snapshot holds all an exa
 needs. The Courant criterion takes max(alpha, alpha_loc) per particle: the step is safe for the
 alpha the next evaluation will have. ``&viscosity direction = 'radial'`` turns the viscous pair
 force along r_ab (heating >= 0 per pair and particle).
+
+With continuity density and ``&sph continuity_diffusion = kappa > 0`` the integrated rho's
+particle-scale drift from the kernel sum, ell = ln(rho/rho_sum), is diffused: d ln rho/dt and
+du/dt gain rate and (P/rho) rate (``_ell_diffusion``), whose energy sum m (P/rho) rate is zero
+pair by pair, so the energy is conserved and u stays on its adiabat.
 """
 from __future__ import annotations
 
@@ -53,6 +58,8 @@ class Hydro(Term):
     #: vsig_ab = max(c_a, c_b) - beta min(v_ab . r_ab / r_ab, 0) (Monaghan 1997, Phantom);
     #: 'particle': the former C h / (c + 1.2 (alpha c + beta mu_max)) (Monaghan 1992)
     signal: str = "particle"
+    #: continuity density: the diffusion kappa of ln(rho/rho_sum) (0: none)
+    diffusion: float = 0.0
 
     name = "hydro"
     phase = "forces"
@@ -81,7 +88,8 @@ class Hydro(Term):
         return cls(alpha=v.alpha, beta=v.beta, courant=cfg.timestep.courant,
                    force=cfg.timestep.force, energy=cfg.timestep.energy, switch=v.switch,
                    alpha_min=v.alpha_min, alpha_max=v.alpha_max, decay=v.decay,
-                   beta_scaling=v.beta_scaling, direction=v.direction, signal=cfg.timestep.signal)
+                   beta_scaling=v.beta_scaling, direction=v.direction, signal=cfg.timestep.signal,
+                   diffusion=cfg.sph.continuity_diffusion)
 
     def initialise(self, state: ParticleState, new: tuple[str, ...]) -> None:
         if "alpha" in new:      # a new run: every particle starts at the floor
@@ -120,6 +128,23 @@ class Hydro(Term):
                      self.beta, state.acc.T, state.dudt, self.mumax, alphas,
                      int(self.switched and self.beta_scaling), int(self.direction == "radial"),
                      vmode, xv, amin, amax, self.vsig, geo.active(state.n), drhodt)
+        if geo.continuity and self.diffusion > 0.0:
+            self._ell_diffusion(state, geo, drhodt)
+
+    def _ell_diffusion(self, state: ParticleState, geo: Geometry, drhodt: np.ndarray) -> None:
+        """Continuity density: drho/dt += rho rate and du/dt += (P/rho) rate, rate the
+        diffusion of ell = ln(rho/rho_sum) (``fortran/density.f90`` continuity_diffusion:
+        sum m (P/rho) rate = 0, so the energy and every particle's entropy are kept)."""
+        s, d = geo.search, geo.domain
+        act = geo.active(state.n)
+        q = state.pressure / state.rho
+        rate = np.zeros(state.n)
+        _core.continuity_diffusion(d.ndim, state.pos.T, state.mass, state.rho, state.rho_sum,
+                                   state.h, q, state.cs, s.noff, s.nnb, s.nlist, d.boxsize,
+                                   d.periodic, geo.kernel.table, self.diffusion, act, rate)
+        a = act - 1
+        drhodt[a] += state.rho[a] * rate[a]
+        state.dudt[a] += q[a] * rate[a]
 
     def finish(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
         """The switch's sources from the evaluation's total acceleration (every term applied)."""
