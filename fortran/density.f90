@@ -267,34 +267,48 @@ contains
     integer(8), intent(in) :: noff(n + 1)
     integer, intent(in) :: nnb(n), nlist(nl)
     real(dp), intent(inout) :: rate(n)
+    real(dp), allocatable :: ell(:), hinv(:), hnorm(:)
     integer :: a, b, ia
     integer(8) :: k
-    real(dp) :: dx(3), r, wa, wb, dw, ella, s, hab
-    !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
+    real(dp) :: dx(3), r, wa, wb, dw, ella, s, qa, ca, xa(3)
+    allocate (ell(n), hinv(n), hnorm(n))
+    !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nlist, boxsize, periodic, &
-    !$omp        ntab, tab, kappa, nact, act, rate) &
-    !$omp private(a, b, ia, k, dx, r, wa, wb, dw, ella, s, hab)
+    !$omp        ntab, tab, kappa, nact, act, rate, ell, hinv, hnorm) &
+    !$omp private(a, b, ia, k, dx, r, wa, wb, dw, ella, s, qa, ca, xa)
+    !$omp do schedule(static)
+    do a = 1, n
+      ell(a) = log(rho(a)/rho_sum(a))
+      hinv(a) = 1.0_dp/h(a)
+      hnorm(a) = hinv(a)**ndim
+    end do
+    !$omp end do
+    !$omp do schedule(dynamic, 64)
     do ia = 1, nact
       a = act(ia)
-      ella = log(rho(a)/rho_sum(a))
+      ella = ell(a)
+      qa = q(a)
+      ca = cs(a)
+      xa = pos(:, a)
       s = 0.0_dp
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
-        dx = pos(:, a) - pos(:, b)
+        dx = xa - pos(:, b)
         call min_image(dx, boxsize, periodic)
         r = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
-        call kernel_lookup(min(r/h(a), 2.0_dp), ntab, tab, wa, dw)
-        call kernel_lookup(min(r/h(b), 2.0_dp), ntab, tab, wb, dw)
-        hab = 0.5_dp*(h(a) + h(b))
+        call kernel_lookup(min(r*hinv(a), 2.0_dp), ntab, tab, wa, dw)
+        call kernel_lookup(min(r*hinv(b), 2.0_dp), ntab, tab, wb, dw)
         ! harmonic means of q and c: a pair of very different gases (a blast's hot bubble and
-        ! the cold gas at its edge) exchanges at the smaller one's rate, not the hot one's
-        s = s + mass(b)*(2.0_dp*q(a)*q(b)/(q(a) + q(b)))*(0.5_dp*(wa/h(a)**ndim + wb/h(b)**ndim)) &
-            /(0.5_dp*(rho(a) + rho(b)))*(kappa*(2.0_dp*cs(a)*cs(b)/(cs(a) + cs(b)))/hab) &
-            *(log(rho(b)/rho_sum(b)) - ella)
+        ! the cold gas at its edge) exchanges at the smaller one's rate, not the hot one's;
+        ! the factors 1/2 of the means of W, rho and h cancel to the one 2 here
+        s = s + (mass(b)*qa*q(b)*ca*cs(b)*(wa*hnorm(a) + wb*hnorm(b))*(ell(b) - ella)) &
+            /((qa + q(b))*(rho(a) + rho(b))*(ca + cs(b))*(h(a) + h(b)))
       end do
-      rate(a) = s/q(a)
+      rate(a) = 8.0_dp*kappa*s/qa
     end do
-    !$omp end parallel do
+    !$omp end do
+    !$omp end parallel
+    deallocate (ell, hinv, hnorm)
   end subroutine continuity_diffusion
 
   !> The smallest h (at most hmax, at least hh) with nmin particles, a itself included,

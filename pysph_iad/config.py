@@ -96,7 +96,8 @@ class SphConfig:
         "Omega = 1; the summation density starts it (set-up, relaxation) and is written as "
         "SummationDensities). Meant for scheme = 'iad0', whose divergence is linear-exact (std, "
         "iad0_vector and hybrid lose a blast with it), and for blasts, shocks and instabilities: "
-        "it does not hold a star over many periods (README \"Continuity density\"). Standard "
+        "alone it does not hold a star over many periods, with continuity_diffusion it holds the "
+        "n = 3/2 one (README \"Continuity density\"). Standard "
         "volumes only; on block steps (&timestep individual) each particle's ln rho has its own "
         "kick-drift-kick, as u.")
     continuity_diffusion: float = param(0.0, min=0, max=3,

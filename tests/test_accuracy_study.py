@@ -29,11 +29,15 @@ def test_methods_are_a_scheme_and_modifiers() -> None:
         accuracy.parse_method("std+xx")
     # a modifier that changes nothing on a scene is a duplicate run there: skipped, with why
     assert accuracy.inert("thermal_wave", "iad0+av") is not None
-    assert accuracy.inert("polytrope", "std+bs") is not None
+    # block steps run with self-gravity (pysph_iad.blocksteps): not a duplicate on the star
+    assert accuracy.inert("polytrope", "std+bs") is None
     assert accuracy.inert("sedov", "std+av+ve+bs") is None
     assert accuracy.inert("polytrope", "iad0+ve") is None
     assert accuracy.inert("thermal_wave", "iad0+cd") is not None
     assert accuracy.overrides("sedov", "iad0+cd", 12)["sph"] == {"scheme": "iad0", "density": "continuity"}
+    assert accuracy.overrides("sedov", "iad0+cd+dd", 12)["sph"] == {
+        "scheme": "iad0", "density": "continuity", "continuity_diffusion": 0.5}
+    assert accuracy.inert("thermal_wave", "iad0+cd+dd") is not None
 
 
 def test_front_keeps_the_runs_nothing_beats_on_both_axes() -> None:

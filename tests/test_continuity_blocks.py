@@ -30,12 +30,14 @@ from sedov_runs import sedov_text
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _cfg(nside: int, individual: bool):
-    """The block-step tests' Sedov (per-pair signal velocity, courant 0.18) on the integrated rho."""
+def _cfg(nside: int, individual: bool, diffusion: float = 0.0):
+    """The block-step tests' Sedov (per-pair signal velocity, courant 0.18) on the integrated
+    rho (with the ell diffusion kappa = ``diffusion``)."""
     text = sedov_text(nside, "iad0").replace("  courant = 0.2", "  courant = 0.18").replace(
         "  signal = 'particle'\n  individual = .false.",
         f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}").replace(
-        "  scheme = 'iad0'", "  scheme = 'iad0'\n  density = 'continuity'")
+        "  scheme = 'iad0'", "  scheme = 'iad0'\n  density = 'continuity'"
+        + (f"\n  continuity_diffusion = {diffusion}" if diffusion else ""))
     assert "density = 'continuity'" in text
     return config_from_text(text, f"<sedov {nside} continuity individual={individual}>")
 
@@ -75,8 +77,10 @@ def _check_partial_against_full(state, step, block, substeps: int) -> int:
     return checked
 
 
-def test_partial_continuity_evaluation_is_the_full_one_for_the_active_particles() -> None:
-    cfg = _cfg(12, True)
+@pytest.mark.parametrize("diffusion", [0.0, 0.5])
+def test_partial_continuity_evaluation_is_the_full_one_for_the_active_particles(diffusion) -> None:
+    """(With the ell diffusion too: it reads the halo's rho_sum.)"""
+    cfg = _cfg(12, True, diffusion)
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="cblocks_halo_")), quiet=True)
     state = r.scene.setup(cfg, r.outdir)
     block = blocksteps.begin(state, r.step, 0.05)

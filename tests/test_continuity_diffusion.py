@@ -127,11 +127,11 @@ def test_diffusion_key_is_validated() -> None:
 
 @pytest.mark.validation
 def test_the_diffusion_holds_the_n15_star_over_100_s(tmp_path) -> None:
-    """1000 particles, the shipped n = 3/2 namelist's 100 s, iad0 on the integrated rho:
-    without the diffusion the star comes apart (measured rho_c -18.2%, R_s +8.8%, E_kin/E_int
-    9e-4), with kappa = 0.5 it holds (-4.4%, +0.9% with the operator-split prototype of
-    scripts/continuity_regularisation.py; the paper's iad0 on the summation density at this
-    size: -11.3%, -0.5%). Bounds: the issue's star bounds, 10% and 5%."""
+    """1000 particles, the shipped n = 3/2 namelist's 100 s, iad0 on the integrated rho, the
+    same relaxed star: without the diffusion the star comes apart (measured rho_c -11.5%, R_s
+    +8.5%, E_kin/E_int 9.4e-4, |dE|/E0 2e-5), with kappa = 0.5 it holds (-4.4%, +0.5%, 3.2e-4,
+    1.3e-4; the paper's iad0 on the summation density at this size: -11.3%, -0.5%). Bounds:
+    the issue's star bounds, 10% and 5%; the energy the block steps' 1e-3."""
     out = {}
     relaxed = None
     for kappa in (0.0, 0.5):

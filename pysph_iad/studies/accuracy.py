@@ -25,10 +25,11 @@ other), each scene's shipped namelist with each method and resolution, then writ
 A method is a gradient scheme (``std``, ``iad0``, ``iad0_vector``, ``hybrid``) with optional
 modifiers: ``+ve`` generalised volume elements (``&sph volume = 'generalised'``), ``+av`` the
 Cullen-Dehnen viscosity switch, ``+bs`` individual (block) time steps, ``+cd`` continuity density
-(``&sph density = 'continuity'``: global steps and standard volumes only, so neither ``+bs`` nor
-``+ve`` with it). A modifier that does not
+(``&sph density = 'continuity'``: standard volumes only, so not with ``+ve``), ``+dd`` its
+diffusion of ln(rho/rho_sum) (``&sph continuity_diffusion = 0.5``: with ``+cd`` only). A
+modifier that does not
 change a scene is skipped there (the thermal wave is conduction alone: no viscosity, no
-volume elements; block steps fall back to global ones with self-gravity), with a note.
+volume elements), with a note.
 
 Errors (each scene's own measurement, relative):
 
@@ -57,8 +58,10 @@ SCHEMES = ("std", "iad0", "iad0_vector", "hybrid")
 MODIFIERS = {"ve": ("sph", "volume", "generalised"),
              "av": ("viscosity", "switch", "cullen_dehnen"),
              "bs": ("timestep", "individual", True),
-             "cd": ("sph", "density", "continuity")}
-METHODS = ("std", "iad0", "iad0_vector", "hybrid", "hybrid+ve", "iad0+ve", "iad0+av", "iad0+cd")
+             "cd": ("sph", "density", "continuity"),
+             "dd": ("sph", "continuity_diffusion", 0.5)}
+METHODS = ("std", "iad0", "iad0_vector", "hybrid", "hybrid+ve", "iad0+ve", "iad0+av", "iad0+cd",
+           "iad0+cd+dd")
 NAMELISTS = {"sedov": "sedov.nml", "thermal_wave": "thermal_wave.nml",
              "polytrope": "polytrope_n1.5.nml"}
 SIZES = {"sedov": (12, 16, 24, 32), "thermal_wave": (12, 16, 24, 32),
@@ -77,8 +80,8 @@ NOISY_SHARE = 0.8
 _INERT = {"thermal_wave": {"ve": "conduction alone: the volume elements enter no equation it solves",
                            "av": "conduction alone: no viscosity",
                            "bs": "conduction alone runs on global steps",
-                           "cd": "particles held: the set-up's summation density is the only one"},
-          "polytrope": {"bs": "self-gravity runs on global steps (block steps fall back)"}}
+                           "cd": "particles held: the set-up's summation density is the only one",
+                           "dd": "particles held: the set-up's summation density is the only one"}}
 POINT_FILE = "accuracy_point.json"
 COLUMNS = ("scene", "method", "size", "n", "error", "l1_density", "shock_radius_error", "l2",
            "drho_c_tail", "dr_s_tail", "de_e0", "wall_s", "cpu_s", "cpu_share", "steps",
@@ -333,7 +336,7 @@ def main(argv: list[str]) -> int:
         "a markdown summary with the error-cost front.")
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
     ap.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD",
-                    help="scheme[+ve][+av][+bs][+cd]: e.g. std iad0 hybrid+ve iad0+av iad0+cd (default: "
+                    help="scheme[+ve][+av][+bs][+cd][+dd]: e.g. std iad0 hybrid+ve iad0+av iad0+cd+dd (default: "
                     + " ".join(METHODS) + ")")
     ap.add_argument("--sedov-sizes", type=int, nargs="+", default=None, metavar="NSIDE")
     ap.add_argument("--tw-sizes", type=int, nargs="+", default=None, metavar="NSIDE")
