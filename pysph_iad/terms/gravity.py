@@ -74,19 +74,14 @@ class SelfGravity(Term):
         active ones; returns that acceleration (zero for the others)."""
         from pysph_iad import _core
         n, s, d = state.n, geo.search, geo.domain
-        none = np.zeros(n, dtype=np.int32)
-        zmask = np.ones(n, dtype=np.int32) if geo.geo_act is None else _mask(n, geo.geo_act)
-        zeta = np.zeros(n)
-        acc = np.zeros((n, 3))
-        if n:
-            _core.gravity_correction(np.ascontiguousarray(state.pos).T, state.mass, state.h,
-                                     state.rho, state.omega, s.noff, s.nnb, s.nlist,
-                                     self.gravity.kernel.table, self.gravity.table, self.gravity.G,
-                                     zmask, none, acc.T, zeta)
+        zmask = None if geo.geo_act is None else _mask(n, geo.geo_act)
+        _, zeta = self.gravity.correction(state.pos, state.mass, state.h, state.rho, state.omega,
+                                          s.noff, s.nnb, s.nlist, zmask=zmask,
+                                          amask=np.zeros(n, dtype=np.int32))
         zeta[state.h >= s.hmax] = 0.0          # h held at its bound does not follow rho
         pg = state.rho * state.rho * (0.5 * self.gravity.G) * zeta
         ones, scratch = np.ones(n), np.zeros(n)
-        acc[:] = 0.0
+        acc = np.zeros((n, 3))
         _core.forces(d.ndim, state.pos.T, state.vel_pred.T, state.mass, state.rho, state.h,
                      state.omega, pg, state.cs, geo.cij, s.noff, s.nnb, s.nlist, d.boxsize,
                      d.periodic, geo.kernel.table, geo.scheme_id, 0.0, 0.0, acc.T, np.zeros(n),
