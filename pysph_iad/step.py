@@ -308,6 +308,26 @@ class Step:
             self.iad_min_neigh if self.iad_guard else 0, int(filter_lists),
             self.cij, state.iad_fallback, act))
 
+    def _lists(self, state: ParticleState, slack: float) -> np.ndarray | None:
+        """The neighbour lists at ``slack`` (SLACK: supersets for the h solve; 1: exact) of
+        every particle, or in a partial evaluation those of the active particles and, with the
+        halo, of every particle in their lists (the active ones' kept). Returns the particles
+        listed (1-based int32), None for all."""
+        s = self.search
+        if self.act is None:
+            s.lists(state, slack)
+            return None
+        mask = np.zeros(state.n, dtype=np.int32)
+        mask[self.act - 1] = 1
+        if not self.halo:
+            s.lists(state, slack, mask)
+            return self.act
+        s.lists(state, slack, mask, reserve=True)
+        member = s.list_members(self.act) >= 0
+        member[self.act - 1] = False
+        s.extend(state, slack, np.flatnonzero(member), mask)
+        return (np.flatnonzero(mask) + 1).astype(np.int32)
+
     def _geometry(self, state: ParticleState, t: dict[str, float], sorted_: bool = False) -> bool:
         """Tree (the state put in its order), superset lists, density and h, exact lists."""
         s = self.search
@@ -318,22 +338,7 @@ class Step:
         if self.volume is not None and self.volume.needs_previous:
             self._first_volumes(state, t)
         t0 = time.perf_counter()
-        mask = None
-        geo_act = self.act
-        if self.act is not None:
-            mask = np.zeros(state.n, dtype=np.int32)
-            mask[self.act - 1] = 1
-        if self.act is not None and self.halo:
-            # the halo: every particle in an active one's superset list (a superset of the
-            # exact lists the forces sum over) gets its list too, the active ones' kept
-            s.lists(state, SLACK, mask, reserve=True)
-            member = s.list_members(self.act) >= 0
-            member[self.act - 1] = False
-            s.extend(state, SLACK, np.flatnonzero(member), mask)
-            geo_act = (np.flatnonzero(mask) + 1).astype(np.int32)
-        else:
-            s.lists(state, SLACK, mask)
-        self.geo_act = geo_act
+        self.geo_act = geo_act = self._lists(state, SLACK)
         t["lists"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         if self.volume is None:
@@ -351,8 +356,12 @@ class Step:
                                  f"(h limited to {self.search.hmax:.3g} by the periodic box?)")
         t0 = time.perf_counter()
         exact = False
-        if s.hratio_max > SLACK:
-            s.lists(state, 1.0, mask)   # some h grew past the slack: walk again, exactly
+        if s.hratio_max > SLACK:       # some h grew past the slack: walk again, exactly
+            mask = None
+            if geo_act is not None:     # the particles listed above (active and halo)
+                mask = np.zeros(state.n, dtype=np.int32)
+                mask[geo_act - 1] = 1
+            s.lists(state, 1.0, mask)
             exact = True
         elif self.gradient.scheme == "std":
             s.filter(state)
@@ -380,21 +389,7 @@ class Step:
         np.minimum(self.eta * (state.mass / state.rho) ** (1.0 / d.ndim), s.hmax, out=state.h)
         state.omega[:] = 1.0
         s.hratio_max, s.nfloor = 1.0, 0
-        geo_act = None
-        if self.act is None:
-            s.lists(state, 1.0)
-        else:
-            mask = np.zeros(state.n, dtype=np.int32)
-            mask[self.act - 1] = 1
-            if self.halo:
-                s.lists(state, 1.0, mask, reserve=True)
-                member = s.list_members(self.act) >= 0
-                member[self.act - 1] = False
-                s.extend(state, 1.0, np.flatnonzero(member), mask)
-            else:
-                s.lists(state, 1.0, mask)
-            geo_act = (np.flatnonzero(mask) + 1).astype(np.int32)
-        self.geo_act = geo_act
+        self.geo_act = geo_act = self._lists(state, 1.0)
         t["lists"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         if geo_act is None:
