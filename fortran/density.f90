@@ -32,6 +32,9 @@ module sph_density
 
 contains
 
+  ! the pair geometry (sph_gradient's pair_geometry), compiled into this module
+  include 'gradient.f90'
+
   !> rho_sum(hh) and its h-derivative over the gathered candidates (d2 holds their distances,
   !> not squared: the square root is taken once per gather); cnt = number within 2 hh.
   pure subroutine density_sums(ndim, hh, nf, idx, d2, n, mass, ntab, tab, rs, drs, cnt)
@@ -270,12 +273,12 @@ contains
     real(dp), allocatable :: ell(:), hinv(:), hnorm(:)
     integer :: a, b, ia
     integer(8) :: k
-    real(dp) :: dx(3), r, wa, wb, dw, ella, s, qa, ca, xa(3)
+    real(dp) :: dx(3), r2, r, wa, wb, dw, ella, s, qa, ca, xa(3)
     allocate (ell(n), hinv(n), hnorm(n))
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nlist, boxsize, periodic, &
     !$omp        ntab, tab, kappa, nact, act, rate, ell, hinv, hnorm) &
-    !$omp private(a, b, ia, k, dx, r, wa, wb, dw, ella, s, qa, ca, xa)
+    !$omp private(a, b, ia, k, dx, r2, r, wa, wb, dw, ella, s, qa, ca, xa)
     !$omp do schedule(static)
     do a = 1, n
       ell(a) = log(rho(a)/rho_sum(a))
@@ -293,9 +296,7 @@ contains
       s = 0.0_dp
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
-        dx = xa - pos(:, b)
-        call min_image(dx, boxsize, periodic)
-        r = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
+        call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
         call kernel_lookup(min(r*hinv(a), 2.0_dp), ntab, tab, wa, dw)
         call kernel_lookup(min(r*hinv(b), 2.0_dp), ntab, tab, wb, dw)
         ! harmonic means of q and c: a pair of very different gases (a blast's hot bubble and

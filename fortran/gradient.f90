@@ -20,7 +20,8 @@
 ! pair_geometry is the shared preamble: r_ab by the minimum image on periodic axes, r^2, r.
 !
 ! This file is not a module of its own: it is `include`d in the contains part of every module
-! with a pair loop (sph_forces, sph_forces_ve, sph_conduction, sph_gravity, sph_interpolate), so that the
+! with a pair loop (sph_forces, sph_forces_ve, sph_conduction, sph_gravity, sph_interpolate,
+! sph_av_switch, sph_density), so that the
 ! operator is compiled into the loop that calls it and inlined there. gfortran inlines only
 ! within a source file, and the hot loops cannot afford a call per pair (measured: a separate
 ! module cost +9% in the force pass, +20% in the conduction pass on a 32^3 lattice). The
