@@ -282,7 +282,8 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     # active ones are evaluated afresh below); v and u of everyone predicted to T1 from the
     # middle of its step; active: the steps that end at T1
     d = step.domain
-    rho_closed = new.rho.copy() if step.continuity else None
+    # continuity density: the closed rho of the steps that open now (block_drift drifts it)
+    rho_closed = new.rho[new.tick0 == T] if step.continuity else None
     _core.block_drift(d.ndim, T, T1, block.t_start, block.length, float(TICKS), d.box_lo,
                       d.boxsize, d.periodic, new.tick0, new.tick1, new.pos.T, new.vel.T,
                       new.acc.T, new.u, new.dudt, new.rho, new.drhodt, new.h, new.cij.T,
@@ -328,17 +329,17 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
 def _continuity_drift(state: ParticleState, block: Block, T: int, T1: int,
                       rho_closed: np.ndarray) -> None:
     """Continuity density: ln rho by each particle's own kick-drift-kick, as u. A step that
-    opens at T takes its rate from the closed rho and drho/dt of its last evaluation and
-    kicks rho_half = rho exp(rate (t1 - t0)/2); every particle's rho is then its prediction
-    at T1, rho_half exp((t(T1) - t_mid) rate) (at t1 the global KDK's predicted value), which
-    replaces block_drift's multiplicative drift."""
+    opens at T takes its rate from the closed rho (``rho_closed``, of those steps, in order)
+    and drho/dt of its last evaluation and kicks rho_half = rho exp(rate (t1 - t0)/2); every
+    particle's rho is then its prediction at T1, rho_half exp((t(T1) - t_mid) rate) (at t1 the
+    global KDK's predicted value), which replaces block_drift's multiplicative drift."""
     t0 = block.time(state.tick0)
     t1 = block.time(state.tick1)
     opening = state.tick0 == T
     if opening.any():
-        rate = state.drhodt[opening] / rho_closed[opening]
+        rate = state.drhodt[opening] / rho_closed
         state.rho_rate[opening] = rate
-        state.rho_half[opening] = rho_closed[opening] * np.exp(0.5 * (t1 - t0)[opening] * rate)
+        state.rho_half[opening] = rho_closed * np.exp(0.5 * (t1 - t0)[opening] * rate)
     lag = block.time(T1) - 0.5 * (t0 + t1)
     state.rho[:] = state.rho_half * np.exp(lag * state.rho_rate)
 
