@@ -143,8 +143,17 @@ class SphConfig:
             return [("continuity_diffusion", "diffuses ln(rho/rho_sum) of an integrated density: "
                      "set density = 'continuity' (or continuity_diffusion = 0)")]
         if self.density == "continuity" and self.volume != "standard":
-            return [("density", "'continuity' integrates rho = m/V with the standard volumes: "
-                     "set volume = 'standard' (generalised volumes define rho by their own sum)")]
+            if self.volume_estimator == "sph_volume_power":
+                return [("volume_estimator", "with density = 'continuity' X cannot follow a "
+                         "summation density: use 'volume_power' (X = V^p of the integrated rho), "
+                         "'initial_volume_power' or 'mass' (or volume = 'standard')")]
+            if self.volume_weights != "crossed":
+                return [("volume_weights", "with density = 'continuity' and generalised volumes "
+                         "use 'crossed' (the Lagrangian pair weights)")]
+            if self.scheme != "iad0":
+                return [("scheme", "density = 'continuity' with generalised volumes needs the "
+                         "tensor scheme 'iad0' (its normalisation makes the X-weighted divergence "
+                         "linear-exact)")]
         return []
 
 

@@ -168,6 +168,25 @@ TREE_GROW = 1.25
 _GEOMETRY_FIELDS = ("rho", "h", "omega", "nneigh", "iad_fallback")
 
 
+def continuity_volume_problem(volume: "VolumeElements", scheme: str) -> str:
+    """Why an integrated density cannot take these generalised volumes ('' if it can). The
+    continuity form with an estimator X integrates drho_a/dt = (m_a/X_a) sum_b X_b v_ab . G_a
+    (the generalised loop's own rate, Omega = 1) with crossed weights; it is the continuity
+    equation only if the IAD tensor is summed with the pair weights X_b V_a/X_a, which the
+    tensor scheme's normalisation makes linear-exact (``Step.iad``), and X must be a particle
+    constant ('initial_volume_power', 'mass'): an X that follows a summation would tie the
+    integrated rho back to it."""
+    if volume.estimator == "sph_volume_power":
+        return ("volume_estimator = 'sph_volume_power' follows a summation density; use "
+                "'volume_power' (X = V^p of the integrated rho), 'initial_volume_power' or 'mass'")
+    if volume.weights != "crossed":
+        return f"volume_weights = {volume.weights!r}; use 'crossed' (the Lagrangian pair weights)"
+    if scheme != "iad0":
+        return (f"scheme = {scheme!r}; use 'iad0' (the tensor scheme, whose normalisation makes "
+                "the X-weighted divergence linear-exact)")
+    return ""
+
+
 class Step:
     """The geometry and the terms of a run; built from its configuration by :meth:`from_config`."""
 
@@ -178,7 +197,9 @@ class Step:
         if density not in ("summation", "continuity"):
             raise ValueError(f"unknown density {density!r}; choose 'summation' or 'continuity'")
         if density == "continuity" and volume is not None:
-            raise ValueError("continuity density needs standard volumes")
+            bad = continuity_volume_problem(volume, gradient.scheme)
+            if bad:
+                raise ValueError(f"continuity density with generalised volumes: {bad}")
         setters = [i for i, term in enumerate(terms) if term.sets_rates]
         if setters and setters != [0]:
             raise ValueError("a term that assigns the rates (hydro) must be the first and only such term")
@@ -301,12 +322,35 @@ class Step:
         act = self.geo_act          # a partial evaluation's active particles and halo
         if act is None:
             act = np.arange(1, state.n + 1, dtype=np.int32)
-        return int(_core.iad_coefficients(
-            d.ndim, state.pos.T, state.mass, state.rho, state.h, s.noff, s.nnb, s.nlist,
+        weighted = self.continuity and self.volume is not None
+        if weighted:
+            # continuity with generalised volumes: tau_a summed with the pair weights
+            # w_ab = X_b V_a/X_a of the generalised loop's rate (m_a/X_a) sum_b X_b v_ab . G_a,
+            # so that sum_b w_ab v_ab . A_ab is the exact divergence of a linear v: the tensor
+            # with volumes X_b, its inverse times X_a/V_a (the vector fall-back keeps 1/tau^a)
+            xv = self.continuity_x(state)
+            mass, rho = xv, np.ones(state.n)
+        else:
+            mass, rho = state.mass, state.rho
+        nfall = int(_core.iad_coefficients(
+            d.ndim, state.pos.T, mass, rho, state.h, s.noff, s.nnb, s.nlist,
             d.boxsize, d.periodic, self.kernel.table, self.gradient.id, self.kernel.tau_coef,
             self.gradient.beta0, self.gradient.iad_cond_min if self.iad_guard else -1.0,
             self.iad_min_neigh if self.iad_guard else 0, int(filter_lists),
             self.cij, state.iad_fallback, act))
+        if weighted:
+            sel = act - 1
+            sel = sel[state.iad_fallback[sel] == 0]
+            self.cij[:, sel] *= xv[sel] * state.rho[sel] / state.mass[sel]
+        return nfall
+
+    def continuity_x(self, state: ParticleState) -> np.ndarray:
+        """The pair weights X of the continuity form: m/rho with standard volumes (then the
+        form is m_b (P_a G_a + P_b G_b)/(rho_a rho_b)), else the estimator X of this evaluation
+        (a particle constant: ``continuity_volume_problem``)."""
+        if self.volume is None:
+            return state.mass / state.rho
+        return self.xv          # set by this evaluation's geometry, in the state's order
 
     def _lists(self, state: ParticleState, slack: float) -> np.ndarray | None:
         """The neighbour lists at ``slack`` (SLACK: supersets for the h solve; 1: exact) of
@@ -392,15 +436,23 @@ class Step:
         self.geo_act = geo_act = self._lists(state, 1.0)
         t["lists"] = time.perf_counter() - t0
         t0 = time.perf_counter()
+        # generalised volumes: the kernel sum is the generalised one, rho_sum = m k/X with
+        # k = sum_b X_b W_ab(h_a) (what started the integrated rho)
+        xv = state.mass
+        if self.volume is not None:      # 'volume_power': X = V^p of this integrated rho
+            state.volume[:] = state.mass / state.rho
+            self.xv = xv = self.volume.estimator_of(state)
         if geo_act is None:
-            _core.density_at_h(d.ndim, state.pos.T, state.mass, state.h, s.noff, s.nnb, s.nlist,
+            _core.density_at_h(d.ndim, state.pos.T, xv, state.h, s.noff, s.nnb, s.nlist,
                                d.boxsize, d.periodic, self.kernel.table, state.rho_sum, state.nneigh)
+            if self.volume is not None:
+                state.rho_sum *= state.mass / xv
         else:       # the others have no list here: they keep their last sum and count
             rho_sum, nneigh = state.rho_sum.copy(), state.nneigh.copy()
-            _core.density_at_h(d.ndim, state.pos.T, state.mass, state.h, s.noff, s.nnb, s.nlist,
+            _core.density_at_h(d.ndim, state.pos.T, xv, state.h, s.noff, s.nnb, s.nlist,
                                d.boxsize, d.periodic, self.kernel.table, rho_sum, nneigh)
             sel = geo_act - 1
-            state.rho_sum[sel] = rho_sum[sel]
+            state.rho_sum[sel] = rho_sum[sel] * (state.mass[sel] / xv[sel])
             state.nneigh[sel] = nneigh[sel]
         t["density"] = time.perf_counter() - t0
         return True

@@ -66,6 +66,11 @@ class Geometry:
     #: v_ab . G_a and du_a/dt = (P_a/rho_a^2) drho_a/dt (``terms/hydro.py``)
     continuity: bool = False
 
+    def continuity_x(self, state) -> np.ndarray:
+        """The continuity form's pair weights X (``Step.continuity_x``): m/rho with standard
+        volumes, the frozen estimator with generalised ones."""
+        return state.mass / state.rho if self.volume is None else self.xv
+
     def active(self, n: int) -> np.ndarray:
         if self.act is None:
             return np.arange(1, n + 1, dtype=np.int32)

@@ -85,7 +85,7 @@ class SelfGravity(Term):
         _core.forces(d.ndim, state.pos.T, state.vel_pred.T, state.mass, state.rho, state.h,
                      state.omega, pg, state.cs, geo.cij, s.noff, s.nnb, s.nlist, d.boxsize,
                      d.periodic, geo.kernel.table, geo.scheme_id, 0.0, 0.0, acc.T, np.zeros(n),
-                     np.zeros(n), ones, 0, 0, 1, state.mass / state.rho, -1.0, -1.0,
+                     np.zeros(n), ones, 0, 0, 1, geo.continuity_x(state), -1.0, -1.0,
                      scratch, geo.active(n), np.zeros(n))
         return acc
 

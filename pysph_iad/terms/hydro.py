@@ -116,7 +116,9 @@ class Hydro(Term):
             # pair form m_b (P_a G_a + P_b G_b)/(rho_a rho_b) with drho_a/dt = rho_a sum_b
             # (m_b/rho_b) v_ab . G_a (Omega = 1): the rate is the particle's own divergence
             # times its own rho, so an integrated rho cannot run away from its neighbours'
-            vmode, xv, amin, amax = 1, state.mass / state.rho, -1.0, -1.0
+            # (generalised volumes: X the frozen estimator, the IAD tensor summed with the
+            # weights X_b V_a/X_a: Step.iad)
+            vmode, xv, amin, amax = 1, geo.continuity_x(state), -1.0, -1.0
         elif geo.volume is None:
             vmode, xv, amin, amax = 0, state.mass, 0.0, 0.0
         else:
