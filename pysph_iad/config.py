@@ -97,8 +97,9 @@ class SphConfig:
         "SummationDensities). Meant for scheme = 'iad0', whose divergence is linear-exact (std, "
         "iad0_vector and hybrid lose a blast with it), and for blasts, shocks and instabilities: "
         "alone it does not hold a star over many periods, with continuity_diffusion it holds the "
-        "n = 3/2 one (README \"Continuity density\"). Standard "
-        "volumes only; on block steps (&timestep individual) each particle's ln rho has its own "
+        "n = 3/2 one (README \"Continuity density\"). With volume = 'generalised' (scheme 'iad0', "
+        "crossed weights, X = V^p of the integrated rho or a particle constant) the pair form "
+        "takes the weights X and the IAD tensor the rate's weights X_b V_a/X_a; on block steps (&timestep individual) each particle's ln rho has its own "
         "kick-drift-kick, as u.")
     continuity_diffusion: float = param(0.0, min=0, max=3,
         doc="Diffusion kappa of ell = ln(rho/rho_sum) with density = 'continuity' (0: none, the "
@@ -108,6 +109,13 @@ class SphConfig:
         "drift of the integrated rho from the kernel sum (at rate ~kappa c/h), which otherwise "
         "grows and takes a star apart, and leaves the smooth part (README \"Continuity "
         "density\").")
+    continuity_relaxation: float = param(0.0, min=0, max=1e6,
+        doc="With density = 'continuity': pull the integrated rho back to the kernel sum at "
+        "fixed u, d ln rho_a/dt -= ln(rho_a/rho_sum_a) c_a/(K h_a), K this key (in kernel "
+        "sound-crossing times h/c; 0: off, the default). The energy is unchanged (u is not); "
+        "each particle's entropy moves by (1 - gamma) times the correction, which removes the "
+        "slow smooth drift of rho from the kernel sum that the diffusion cannot (README "
+        "\"Continuity density\").")
     volume: str = param("standard", choices=("standard", "generalised"),
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
         "k_a = sum_b X_b W_ab(h_a), rho_a = m_a/V_a: Cabezon et al. 2017, SPHYNX), used in the "
@@ -116,7 +124,8 @@ class SphConfig:
                                                            "initial_volume_power"),
         doc="Estimator X of the 'generalised' volumes: 'mass' (X = m: standard SPH), "
         "'volume_power' (X = (m/rho)^p with the previous evaluation's rho; the first evaluation "
-        "takes rho from a standard density pass), 'sph_volume_power' (X = (m/rho_sph)^p with "
+        "takes rho from a standard density pass; with density = 'continuity' the integrated rho "
+        "of this evaluation), 'sph_volume_power' (X = (m/rho_sph)^p with "
         "rho_sph the standard summation density at this evaluation's positions, solved first: "
         "no memory of the last step, as SPH-EXA's m/rho0; one more density solve) or "
         "'initial_volume_power' (X = (m/rho_std)^p of the particle's first evaluation, then "
@@ -139,6 +148,9 @@ class SphConfig:
         if self.volume_weights == "atwood" and not self.atwood_max > self.atwood_min:
             return [("atwood_max", f"must exceed atwood_min ({self.atwood_min!r}) when "
                      "volume_weights = 'atwood'")]
+        if self.continuity_relaxation > 0 and self.density != "continuity":
+            return [("continuity_relaxation", "pulls an integrated rho to the kernel sum: set "
+                     "density = 'continuity' (or continuity_relaxation = 0)")]
         if self.continuity_diffusion > 0 and self.density != "continuity":
             return [("continuity_diffusion", "diffuses ln(rho/rho_sum) of an integrated density: "
                      "set density = 'continuity' (or continuity_diffusion = 0)")]

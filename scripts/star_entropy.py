@@ -37,9 +37,13 @@ def _config(nml: str, sets: list[str]):
         key, _, val = item.partition("=")
         group, _, name = key.partition(".")
         try:
-            v: object = float(val)
+            v: object = int(val)
         except ValueError:
-            v = {".true.": True, "true": True, ".false.": False, "false": False}.get(val.lower(), val)
+            try:
+                v = float(val)
+            except ValueError:
+                v = {".true.": True, "true": True, ".false.": False,
+                     "false": False}.get(val.lower(), val)
         over.setdefault(group, {})[name] = v
     return load_config(nml, over)
 

@@ -60,6 +60,8 @@ class Hydro(Term):
     signal: str = "particle"
     #: continuity density: the diffusion kappa of ln(rho/rho_sum) (0: none)
     diffusion: float = 0.0
+    #: continuity density: the relaxation of ln(rho/rho_sum) at fixed u over K h/c (0: none)
+    relaxation: float = 0.0
 
     name = "hydro"
     phase = "forces"
@@ -89,7 +91,8 @@ class Hydro(Term):
                    force=cfg.timestep.force, energy=cfg.timestep.energy, switch=v.switch,
                    alpha_min=v.alpha_min, alpha_max=v.alpha_max, decay=v.decay,
                    beta_scaling=v.beta_scaling, direction=v.direction, signal=cfg.timestep.signal,
-                   diffusion=cfg.sph.continuity_diffusion)
+                   diffusion=cfg.sph.continuity_diffusion,
+                   relaxation=cfg.sph.continuity_relaxation)
 
     def initialise(self, state: ParticleState, new: tuple[str, ...]) -> None:
         if "alpha" in new:      # a new run: every particle starts at the floor
@@ -132,6 +135,11 @@ class Hydro(Term):
                      vmode, xv, amin, amax, self.vsig, geo.active(state.n), drhodt)
         if geo.continuity and self.diffusion > 0.0:
             self._ell_diffusion(state, geo, drhodt)
+        if geo.continuity and self.relaxation > 0.0:
+            # d ln rho/dt -= ell c/(K h), u untouched: E_int is unchanged, the entropy moves
+            a = geo.active(state.n) - 1
+            ell = np.log(state.rho[a] / state.rho_sum[a])
+            drhodt[a] -= state.rho[a] * ell * state.cs[a] / (self.relaxation * state.h[a])
 
     def _ell_diffusion(self, state: ParticleState, geo: Geometry, drhodt: np.ndarray) -> None:
         """Continuity density: drho/dt += rho rate and du/dt += (P/rho) rate, rate the
