@@ -65,6 +65,11 @@ class Geometry:
     #: m_b (P_a G_a + P_b G_b)/(rho_a rho_b), so that drho_a/dt = rho_a sum_b (m_b/rho_b)
     #: v_ab . G_a and du_a/dt = (P_a/rho_a^2) drho_a/dt (``terms/hydro.py``)
     continuity: bool = False
+    #: continuity density with ``&sph continuity_diffusion`` or ``continuity_relaxation``:
+    #: their part of drho/dt (set by the hydro term, every particle; zero for the inactive
+    #: ones), which is no pair divergence: its change of the softened E_pot has no force to
+    #: pay for it, and the gravity term returns it to u (energy exact)
+    extra_drhodt: np.ndarray | None = None
 
     def continuity_x(self, state) -> np.ndarray:
         """The continuity form's pair weights X (``Step.continuity_x``): m/rho with standard

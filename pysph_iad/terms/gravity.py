@@ -79,6 +79,11 @@ class SelfGravity(Term):
                                           s.noff, s.nnb, s.nlist, zmask=zmask,
                                           amask=np.zeros(n, dtype=np.int32))
         zeta[state.h >= s.hmax] = 0.0          # h held at its bound does not follow rho
+        if geo.extra_drhodt is not None:
+            # the diffusion's and the relaxation's drho change E_pot by sum (G/2) m zeta drho
+            # with no force to pay for it: each particle's u gives it back (energy exact)
+            act = geo.active(n) - 1
+            state.dudt[act] -= 0.5 * self.gravity.G * zeta[act] * geo.extra_drhodt[act]
         pg = state.rho * state.rho * (0.5 * self.gravity.G) * zeta
         ones, scratch = np.ones(n), np.zeros(n)
         acc = np.zeros((n, 3))

@@ -133,13 +133,17 @@ class Hydro(Term):
                      self.beta, state.acc.T, state.dudt, self.mumax, alphas,
                      int(self.switched and self.beta_scaling), int(self.direction == "radial"),
                      vmode, xv, amin, amax, self.vsig, geo.active(state.n), drhodt)
-        if geo.continuity and self.diffusion > 0.0:
-            self._ell_diffusion(state, geo, drhodt)
-        if geo.continuity and self.relaxation > 0.0:
-            # d ln rho/dt -= ell c/(K h), u untouched: E_int is unchanged, the entropy moves
-            a = geo.active(state.n) - 1
-            ell = np.log(state.rho[a] / state.rho_sum[a])
-            drhodt[a] -= state.rho[a] * ell * state.cs[a] / (self.relaxation * state.h[a])
+        if geo.continuity and (self.diffusion > 0.0 or self.relaxation > 0.0):
+            extra = np.zeros(state.n)
+            if self.diffusion > 0.0:
+                self._ell_diffusion(state, geo, extra)
+            if self.relaxation > 0.0:
+                # d ln rho/dt -= ell c/(K h), u untouched: E_int is unchanged, the entropy moves
+                a = geo.active(state.n) - 1
+                ell = np.log(state.rho[a] / state.rho_sum[a])
+                extra[a] -= state.rho[a] * ell * state.cs[a] / (self.relaxation * state.h[a])
+            drhodt += extra
+            geo.extra_drhodt = extra
 
     def _ell_diffusion(self, state: ParticleState, geo: Geometry, drhodt: np.ndarray) -> None:
         """Continuity density: drho/dt += rho rate and du/dt += (P/rho) rate, rate the
