@@ -138,3 +138,31 @@ def test_the_combination_is_checked_when_read(extra, key) -> None:
                           "'generalised' volume_estimator='initial_volume_power' "
                           "volume_weights='crossed' /")
     assert ok.sph.volume == "generalised"
+
+
+STAR = {"density": "continuity", "volume": "generalised", "volume_weights": "crossed",
+        "volume_estimator": "volume_power", "continuity_diffusion": 0.5,
+        "continuity_relaxation": 50.0}
+
+
+@pytest.mark.validation
+def test_the_n25_star_holds_with_generalised_volumes(tmp_path) -> None:
+    """1000 particles, the shipped n = 5/2 namelist's 12 s, relaxed with the method: the
+    integrated rho with X = V^0.7, the diffusion and the relaxation holds the star inside the
+    issue's bounds, 10% on rho_c and 5% on R_s (the shipped 5000: README "With generalised
+    volumes"), with the energy at the integrator's level (bound: the block steps' 2e-3)."""
+    import json
+    from pathlib import Path
+
+    from pysph_iad.driver import run
+    from pysph_iad.loader import load_config
+    root = Path(__file__).resolve().parents[1]
+    cfg = load_config(root / "inputs" / "polytrope_n2.5.nml", {
+        "polytrope": {"particles": 1000}, "sph": STAR,
+        "output": {"plots": False, "dt_snap": 6.0, "progress_every": 10**6}})
+    res = run(cfg, output_dir=tmp_path, quiet=True, threads=2)
+    rep = json.loads((tmp_path / "polytrope_report.json").read_text())
+    held = rep.get("report", rep)
+    assert res.state.time == pytest.approx(12.0)
+    assert abs(held["drho_c"]) < 0.10 and abs(held["dr_s"]) < 0.05, held
+    assert held["de_e0"] < 2e-3, held
