@@ -280,6 +280,25 @@ def _gas_sphere():
                          u=0.1 * st.u[keep], h=st.h[keep], ids=np.arange(n))
 
 
+def energy_rate_residual(st, s) -> tuple[float, float, float]:
+    """An evaluated self-gravitating state: (sum m v.a + sum m du/dt + dE_pot/dt, dE_pot/dt,
+    its part from h following rho), dE_pot/dt by central differences along the motion with
+    rho by its whole rate and h = eta (m/rho)^(1/3) (direct summation)."""
+    g = s.term("gravity").gravity
+    kin = float(np.sum(st.mass * np.einsum("ij,ij->i", st.vel_pred, st.acc)))
+    du = float(np.sum(st.mass * st.dudt))
+
+    def epot(eps: float, fixed_h: bool = False) -> float:
+        rho = st.rho * np.exp(eps * st.drhodt / st.rho)
+        h = st.h if fixed_h else s.eta * (st.mass / rho) ** (1.0 / 3.0)
+        return g.direct(st.pos + eps * st.vel_pred, st.mass, h).epot
+
+    e = 1e-6
+    dw = (epot(e) - epot(-e)) / (2 * e)
+    h_part = dw - (epot(e, True) - epot(-e, True)) / (2 * e)
+    return kin + du + dw, dw, h_part
+
+
 @pytest.mark.parametrize("correction", [True, False])
 def test_self_gravity_energy_closes_on_the_integrated_density(correction) -> None:
     """With h = eta (m/rho)^(1/3) of the integrated rho, E_pot depends on rho through the
@@ -296,19 +315,9 @@ def test_self_gravity_energy_closes_on_the_integrated_density(correction) -> Non
     g.tree = lambda pos, mass, h, out=None, mask=None: g.direct(pos, mass, h)   # no tree error
     integrated(st, s)
     assert np.all(st.h < s.search.hmax)
-    kin = float(np.sum(st.mass * np.einsum("ij,ij->i", st.vel_pred, st.acc)))
-    du = float(np.sum(st.mass * st.dudt))
-
-    def epot(eps: float, fixed_h: bool = False) -> float:
-        rho = st.rho * np.exp(eps * st.drhodt / st.rho)
-        h = st.h if fixed_h else s.eta * (st.mass / rho) ** (1.0 / 3.0)
-        return g.direct(st.pos + eps * st.vel_pred, st.mass, h).epot
-
-    e = 1e-6
-    dw = (epot(e) - epot(-e)) / (2 * e)
-    h_part = dw - (epot(e, True) - epot(-e, True)) / (2 * e)
+    residual, dw, h_part = energy_rate_residual(st, s)
     assert abs(h_part) > 0.02 * abs(dw)
     if correction:
-        assert abs(kin + du + dw) < 1e-3 * abs(h_part)
+        assert abs(residual) < 1e-3 * abs(h_part)
     else:
-        assert abs(kin + du + dw) > 0.5 * abs(h_part)
+        assert abs(residual) > 0.5 * abs(h_part)

@@ -89,23 +89,13 @@ def test_self_gravity_energy_closes_with_the_relaxation(k) -> None:
     differences along the motion with rho by its whole rate, direct summation) to 1e-3 of the
     softening's h part: measured 2.3e-4 with K = 2 and with K = 0 (the diffusion alone), where
     without the return it was 1.7e-2 and 5.2e-3."""
-    from test_continuity import _gas_sphere
+    from test_continuity import _gas_sphere, energy_rate_residual
     st = _gas_sphere()
     s = solver(3, "iad0", periodic=False, nb=60, sph=relaxed(k), viscosity=INVISCID,
                gravity={"enabled": True, "gconst": 1.0})
     g = s.term("gravity").gravity
     g.tree = lambda pos, mass, h, out=None, mask=None: g.direct(pos, mass, h)
     integrated(st, s)
-    kin = float(np.sum(st.mass * np.einsum("ij,ij->i", st.vel_pred, st.acc)))
-    du = float(np.sum(st.mass * st.dudt))
-
-    def epot(eps: float, fixed_h: bool = False) -> float:
-        rho = st.rho * np.exp(eps * st.drhodt / st.rho)
-        h = st.h if fixed_h else s.eta * (st.mass / rho) ** (1.0 / 3.0)
-        return g.direct(st.pos + eps * st.vel_pred, st.mass, h).epot
-
-    e = 1e-6
-    dw = (epot(e) - epot(-e)) / (2 * e)
-    h_part = dw - (epot(e, True) - epot(-e, True)) / (2 * e)
+    residual, dw, h_part = energy_rate_residual(st, s)
     assert abs(h_part) > 0.02 * abs(dw)
-    assert abs(kin + du + dw) < 1e-3 * abs(h_part)
+    assert abs(residual) < 1e-3 * abs(h_part)

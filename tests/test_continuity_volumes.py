@@ -20,7 +20,8 @@ from helpers import lattice_state, solver
 from pysph_iad.errors import ConfigError
 from pysph_iad.loader import config_from_text
 from test_conservation import rates
-from test_continuity import INVISCID, _entropy_change, _gas_sphere, integrated
+from test_continuity import (INVISCID, _entropy_change, _gas_sphere, energy_rate_residual,
+                             integrated)
 
 CVOL = {"density": "continuity", "volume": "generalised", "volume_weights": "crossed",
         "volume_estimator": "initial_volume_power"}
@@ -110,19 +111,9 @@ def test_self_gravity_energy_closes_with_the_x_weights() -> None:
     s.compute(st)
     st.volume_x[:] *= np.exp(0.3 * np.random.default_rng(5).uniform(-1.0, 1.0, st.n))
     integrated(st, s)
-    kin = float(np.sum(st.mass * np.einsum("ij,ij->i", st.vel_pred, st.acc)))
-    du = float(np.sum(st.mass * st.dudt))
-
-    def epot(eps: float, fixed_h: bool = False) -> float:
-        rho = st.rho * np.exp(eps * st.drhodt / st.rho)
-        h = st.h if fixed_h else s.eta * (st.mass / rho) ** (1.0 / 3.0)
-        return g.direct(st.pos + eps * st.vel_pred, st.mass, h).epot
-
-    e = 1e-6
-    dw = (epot(e) - epot(-e)) / (2 * e)
-    h_part = dw - (epot(e, True) - epot(-e, True)) / (2 * e)
+    residual, dw, h_part = energy_rate_residual(st, s)
     assert abs(h_part) > 0.02 * abs(dw)
-    assert abs(kin + du + dw) < 1e-3 * abs(h_part)
+    assert abs(residual) < 1e-3 * abs(h_part)
 
 
 @pytest.mark.parametrize("extra, key", [
