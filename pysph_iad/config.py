@@ -52,9 +52,59 @@ class DomainConfig:
             for i in bad))] if bad else []
 
 
+#: &sph preset values; the first is the default
+PRESETS = ("continuity_ve", "paper")
+
+#: the keys 'continuity_ve' sets with scheme = 'iad0' (each only if the namelist leaves it out)
+CONTINUITY_VE = dict(density="continuity", volume="generalised", volume_weights="crossed",
+                     continuity_diffusion=0.5, continuity_relaxation=50.0)
+
+_PRESET_NOTES = {
+    "density": "`'continuity'` with scheme `'iad0'` in a run that moves its particles (preset "
+               "`'continuity_ve'`), else `'summation'`",
+    "volume": "`'generalised'` where the preset gives `'continuity'`, else `'standard'`",
+    "volume_weights": "`'crossed'` where the preset gives `'continuity'` and the volumes are "
+                      "generalised, else `'atwood'`",
+    "continuity_diffusion": "`0.5` where the preset's or the namelist's density is "
+                            "`'continuity'` with scheme `'iad0'` (preset `'continuity_ve'`), else `0.0`",
+    "continuity_relaxation": "`50.0` where the preset's or the namelist's density is "
+                             "`'continuity'` with scheme `'iad0'` (preset `'continuity_ve'`), else `0.0`",
+}
+
+
+def preset_values(preset: str, scheme: str, density: str | None = None,
+                  volume: str | None = None, moving: bool = True) -> dict[str, Any]:
+    """The keys ``preset`` sets for ``scheme`` (``density``, ``volume``: the namelist's own, if
+    it gives them), as {key: value}; the keys it does not set keep their field defaults (the
+    paper's: summation density, standard volumes, no diffusion or relaxation).
+
+    'continuity_ve' with 'iad0': the integrated density with generalised volumes, its diffusion
+    and relaxation; if the namelist chooses density = 'continuity' with standard volumes, the
+    diffusion and relaxation still come with it; density = 'summation' gives the paper's iad0.
+    Every other scheme (and preset 'paper') keeps the summation density and standard volumes,
+    and so does a run that holds its particles (``moving`` False: &run evolve = 'energy_only',
+    where no density is integrated and the paper's iad0 measures better: README "Thermal
+    wave").
+    """
+    if preset not in PRESETS:
+        return {}  # the key's own check reports it
+    if (preset == "paper" or scheme != "iad0" or not moving
+            or (density or "continuity") != "continuity"):
+        return {}
+    out = dict(CONTINUITY_VE)
+    if (volume or "generalised") != "generalised":
+        del out["volume_weights"]  # standard volumes: the weights are unused
+    return out
+
+
 @dataclass(frozen=True, kw_only=True)
 class SphConfig:
-    """Kernel, gradient scheme and smoothing-length solve."""
+    """Kernel, gradient scheme and smoothing-length solve.
+
+    ``preset`` fills the density and volume keys a namelist leaves out (:func:`preset_values`);
+    built directly, the dataclass takes its field defaults (the paper's forms) whatever
+    ``preset`` says: use :meth:`from_keys` to apply it from Python.
+    """
     kernel: str = param("sinc", choices=("sinc", "m4"),
                         doc="Smoothing kernel: 'sinc' (sinc^n family) or 'm4' (cubic B-spline).")
     kernel_index: float = param(5.0, doc="Index n of the sinc kernel (unused by 'm4').", min=2,
@@ -64,6 +114,17 @@ class SphConfig:
     scheme: str = param("iad0", choices=("std", "iad0", "iad0_vector", "hybrid"),
                         doc="Gradient scheme: 'std' (kernel gradients), 'iad0' (integral "
                         "approach), 'iad0_vector' (IAD0, vector form) or 'hybrid'.")
+    preset: str = param("continuity_ve", choices=PRESETS,
+        doc="Defaults of the density and volume keys that the namelist leaves out (a key it "
+        "sets always wins). 'continuity_ve' (the default): with scheme = 'iad0', density = "
+        "'continuity', volume = 'generalised' (X = V^0.7 of the integrated rho), volume_weights "
+        "= 'crossed', continuity_diffusion = 0.5, continuity_relaxation = 50: the variant that "
+        "measures best over Sedov, the stars and the thermal wave (README \"Which to use, and "
+        "the default\"); the other schemes, and a run that holds its particles (&run evolve = "
+        "'energy_only'), keep the summation density and standard volumes, and density = "
+        "'summation' keeps the paper's iad0. 'paper': the summation density and "
+        "standard volumes for every scheme, so that scheme = 'iad0' is the paper's IAD0 "
+        "(Garcia-Senz et al. 2012).")
     beta0: float = param(0.9, doc="Parameter of the 'hybrid' scheme (unused by the others).", min=0)
     iad_cond_min: float = param(1e-3, min=0, min_exclusive=True, max=1, max_exclusive=True,
         doc="Smallest eigenvalue of the normalised IAD matrix tau below which a particle falls "
@@ -102,8 +163,8 @@ class SphConfig:
         "takes the weights X and the IAD tensor the rate's weights X_b V_a/X_a; on block steps (&timestep individual) each particle's ln rho has its own "
         "kick-drift-kick, as u.")
     continuity_diffusion: float = param(0.0, min=0, max=3,
-        doc="Diffusion kappa of ell = ln(rho/rho_sum) with density = 'continuity' (0: none, the "
-        "default): d ln rho_a/dt gains (1/q_a) sum_b m_b q_ab Wbar/rhobar (kappa c_ab/hbar) "
+        doc="Diffusion kappa of ell = ln(rho/rho_sum) with density = 'continuity' (0: none; the "
+        "default preset gives iad0 0.5): d ln rho_a/dt gains (1/q_a) sum_b m_b q_ab Wbar/rhobar (kappa c_ab/hbar) "
         "(ell_b - ell_a), q = P/rho (q_ab, c_ab the pair's harmonic means), and du/dt q times it, so the entropy is kept exactly and "
         "the energy too (the pair terms of m q d ln rho cancel); it damps the particle-scale "
         "drift of the integrated rho from the kernel sum (at rate ~kappa c/h), which otherwise "
@@ -112,7 +173,7 @@ class SphConfig:
     continuity_relaxation: float = param(0.0, min=0, max=1e6,
         doc="With density = 'continuity': pull the integrated rho back to the kernel sum at "
         "fixed u, d ln rho_a/dt -= ln(rho_a/rho_sum_a) c_a/(K h_a), K this key (in kernel "
-        "sound-crossing times h/c; 0: off, the default). The energy is unchanged (u is not); "
+        "sound-crossing times h/c; 0: off; the default preset gives iad0 50). The energy is unchanged (u is not); "
         "each particle's entropy moves by (1 - gamma) times the correction, which removes the "
         "slow smooth drift of rho from the kernel sum that the diffusion cannot (README "
         "\"Continuity density\").")
@@ -143,6 +204,37 @@ class SphConfig:
         doc="Atwood number below which volume_weights = 'atwood' uses the uncrossed weights.")
     atwood_max: float = param(0.2, min=0, max=1,
         doc="Atwood number above which volume_weights = 'atwood' uses the crossed weights.")
+
+    @classmethod
+    def preset_defaults(cls, given: Mapping[str, Any], moving: bool = True) -> dict[str, Any]:
+        """The values ``preset`` gives the keys absent from ``given`` (the namelist's keys);
+        ``moving``: the run moves its particles (not &run evolve = 'energy_only')."""
+        return {k: v for k, v in preset_values(
+            given.get("preset", PRESETS[0]), given.get("scheme", "iad0"),
+            given.get("density"), given.get("volume"), moving).items() if k not in given}
+
+    @classmethod
+    def from_keys(cls, moving: bool = True, **keys: Any) -> "SphConfig":
+        """The group a namelist with these keys gives (the preset applied, then checked);
+        ``moving``: as &run evolve = 'full' (False: 'energy_only')."""
+        obj = cls(**keys, **cls.preset_defaults(keys, moving))
+        for key, message in obj.cross_check():
+            raise ValueError(f"&sph {key}: {message}")
+        return obj
+
+    @property
+    def method_label(self) -> str:
+        """The scheme with what sets its density and volumes apart, for file names and records:
+        'iad0' (summation density, standard volumes), 'iad0_gv' (generalised volumes), 'iad0_cd'
+        (integrated density), 'iad0_cve' (both: the default preset's iad0)."""
+        tag = {("summation", "standard"): "", ("summation", "generalised"): "_gv",
+               ("continuity", "standard"): "_cd", ("continuity", "generalised"): "_cve"}
+        return self.scheme + tag[(self.density, self.volume)]
+
+    @classmethod
+    def preset_note(cls, name: str) -> str | None:
+        """How ``preset`` sets key ``name``'s default, for the README table (None: it does not)."""
+        return _PRESET_NOTES.get(name)
 
     def cross_check(self) -> list[tuple[str, str]]:
         if self.volume_weights == "atwood" and not self.atwood_max > self.atwood_min:

@@ -33,7 +33,10 @@ def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
         groups.setdefault(g.lower(), {}).update({k.lower(): v for k, v in kv.items()})
     ndim = _peek(DomainConfig, "ndim", groups.get("domain", {}))
     scene_name = _peek(RunConfig, "scene", groups.get("run", {}))
-    built = {g: _build(cls, g, groups.get(g, {}), ndim, problems)
+    # the &sph preset gives the integrated density only to runs that move their particles
+    evolve = _peek(RunConfig, "evolve", groups.get("run", {}))
+    built = {g: _build(cls, g, groups.get(g, {}), ndim, problems,
+                       {"moving": evolve != "energy_only"} if g == "sph" else None)
              for g, cls in CORE_GROUPS.items()}
     registry = scene_registry()
     for g in groups:

@@ -212,7 +212,7 @@ class _Problems(list[ConfigProblem]):
 
 
 def _build(cls: type, group: str, raw: Mapping[str, Any], ndim: int | None,
-           problems: _Problems) -> Any:
+           problems: _Problems, context: Mapping[str, Any] | None = None) -> Any:
     """The group's dataclass, or None after adding its problems."""
     specs = _specs(cls)
     names = [s.name for s in specs]
@@ -235,6 +235,8 @@ def _build(cls: type, group: str, raw: Mapping[str, Any], ndim: int | None,
             ok = False
     if not ok:
         return None
+    if hasattr(cls, "preset_defaults"):  # a group whose preset key fills the keys left out
+        values.update(cls.preset_defaults(values, **(context or {})))
     obj = cls(**values)
     cross = getattr(obj, "cross_check", lambda: [])()
     for key, message in cross:
@@ -317,8 +319,9 @@ def group_markdown(group: str, cls: type, note: str = "") -> list[str]:
             meaning.append("A list of ndim values is padded with the default.")
         if m["is_path"]:
             meaning.append("Must name an existing file (relative to the working directory).")
+        note = getattr(cls, "preset_note", lambda name: None)(s.name)
         cells = [f"`{s.name}`", _TYPES[s.kind][0] + (f"({s.length})" if s.length else ""),
-                 "*required*" if s.default is REQUIRED else f"`{_show(s.default)}`",
+                 "*required*" if s.default is REQUIRED else note or f"`{_show(s.default)}`",
                  m["units"], " ".join(meaning)]
         out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     out.append("")
