@@ -63,6 +63,7 @@ import numpy as np
 from pysph_iad import _core
 from pysph_iad.errors import RuntimeFailure
 from pysph_iad.fields import BLOCK_CONTINUITY_FIELDS, BLOCK_FIELDS
+from pysph_iad.integrator import density_step_problem
 from pysph_iad.state import ParticleState
 from pysph_iad.step import ForceReport, Step
 
@@ -148,9 +149,10 @@ def unsupported(step: Step) -> str:
                 "halo (Step.halo: the neighbours' zeta from fresh lists): running on global steps")
     if step.eos.barotropic:
         return "individual time steps do not support a barotropic EOS yet: running on global steps"
-    if step.volume is not None:
-        return ("individual time steps do not support generalised volume elements yet (&sph "
-                "volume; their estimator is updated for every particle): running on global steps")
+    if step.volume is not None and not step.continuity:
+        return ("individual time steps do not support generalised volume elements on the "
+                "summation density yet (&sph volume; their estimator is updated for every "
+                "particle): running on global steps")
     hydro = step.term("hydro")
     if getattr(hydro, "switched", False):
         return ("individual time steps do not support the viscosity switch yet (&viscosity "
@@ -308,6 +310,9 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     new.vel[act] += half[:, None] * new.acc[act]
     new.u[act] += half * new.dudt[act]
     if step.continuity:     # ln rho's closing kick with the new rate (the global KDK's)
+        bad = density_step_problem(new, 2.0 * half, act)
+        if bad:
+            raise RuntimeFailure(f"block steps: {bad}; the time step may be too long")
         new.rho[act] = new.rho_half[act] * np.exp(half * new.drhodt[act] / new.rho[act])
     _new_limits(new, step, act)
     want = level_for(new.dt_limit[act], block.length)

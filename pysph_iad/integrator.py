@@ -24,8 +24,35 @@ from pysph_iad.state import ParticleState
 from pysph_iad.step import ForceReport, Step
 
 
+#: the largest dt |d ln rho/dt| a step may take with the integrated density (&sph density =
+#: 'continuity'): ln rho is integrated exactly (rho stays positive, and u with it, so the
+#: negative-u check cannot see a step that is far too long), so the rate times the step is
+#: what says so. Sound steps take at most 0.11 (Sedov 16^3 at courant 0.2) and 0.07 (Noh 2D):
+#: a Courant-limited step moves rho by about C; a hundredfold step moved it by e^57.
+MAX_DLNRHO = 0.5
+
+
+def density_step_problem(state: ParticleState, dt: float | np.ndarray,
+                         which: np.ndarray | None = None) -> str:
+    """Why the integrated density cannot take this step ('' if it can): particles (``which``,
+    default all) with dt |d ln rho/dt| above MAX_DLNRHO."""
+    idx = np.arange(state.n) if which is None else which
+    x = np.abs(dt * state.drhodt[idx] / state.rho[idx])
+    bad = ~(x <= MAX_DLNRHO)          # NaN counts as bad
+    if not bad.any():
+        return ""
+    i = int(np.flatnonzero(bad)[np.argmax(np.where(np.isfinite(x[bad]), x[bad], np.inf))])
+    return (f"{int(bad.sum())} particles would change their integrated density by more than "
+            f"e^{MAX_DLNRHO:g} in one step (worst: id {int(state.ids[idx[i]])}, dt |d ln rho/dt| "
+            f"= {x[i]:.3g})")
+
+
 def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState, ForceReport]:
     moving = step.moves_particles
+    if step.continuity and moving:   # before any work: the old rate already says so
+        bad = density_step_problem(state, dt)
+        if bad:
+            raise RuntimeFailure(f"{bad}; the time step may be too long")
     vhalf = state.vel + (0.5 * dt) * state.acc if moving else state.vel.copy()
     uhalf = state.u + (0.5 * dt) * state.dudt
     new = state.replace(
@@ -50,10 +77,15 @@ def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState
         new.rho[:] = new.rho_half * half
     report = step.compute(new, predicted=True)
     if continuity:
+        bad = density_step_problem(new, dt)
+        if bad:
+            raise RuntimeFailure(f"{bad}; the time step may be too long")
         new.rho = new.rho_half * np.exp((0.5 * dt) * new.drhodt / new.rho)
     if moving:
         new.vel = new.vel + (0.5 * dt) * new.acc
     if step.eos.barotropic:       # the EOS has set u from the new rho
+        if continuity:            # the closing kick moved rho: u, P and c of that rho
+            step.eos.update(new, new.u_pred)
         new.u = new.u_pred
     else:
         new.u = new.u + (0.5 * dt) * new.dudt

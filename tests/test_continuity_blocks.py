@@ -30,10 +30,11 @@ from sedov_runs import sedov_text
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _cfg(nside: int, individual: bool, diffusion: float = 0.0):
+def _cfg(nside: int, individual: bool, diffusion: float = 0.0, preset: str = "paper"):
     """The block-step tests' Sedov (per-pair signal velocity, courant 0.18) on the integrated
-    rho (with the ell diffusion kappa = ``diffusion``)."""
-    text = sedov_text(nside, "iad0").replace("  courant = 0.2", "  courant = 0.18").replace(
+    rho (with the ell diffusion kappa = ``diffusion``; preset 'continuity_ve': the default
+    preset's iad0, generalised volumes, its diffusion and relaxation)."""
+    text = sedov_text(nside, "iad0", preset=preset).replace("  courant = 0.2", "  courant = 0.18").replace(
         "  signal = 'particle'\n  individual = .false.",
         f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}").replace(
         "  scheme = 'iad0'", "  scheme = 'iad0'\n  density = 'continuity'"
@@ -43,9 +44,9 @@ def _cfg(nside: int, individual: bool, diffusion: float = 0.0):
 
 
 @cache
-def sedov16(individual: bool):
-    cfg = _cfg(16, individual)
-    out = Path(tempfile.mkdtemp(prefix=f"cblocks16_{individual}_"))
+def sedov16(individual: bool, preset: str = "paper"):
+    cfg = _cfg(16, individual, preset=preset)
+    out = Path(tempfile.mkdtemp(prefix=f"cblocks16_{individual}_{preset}_"))
     res = run(cfg, output_dir=out, quiet=True, threads=2)
     d = read_diagnostics(out / "diagnostics.csv")
     de = (d["e_tot"] - d["e_tot"][0]) / abs(d["e_tot"][0])
@@ -77,10 +78,14 @@ def _check_partial_against_full(state, step, block, substeps: int) -> int:
     return checked
 
 
-@pytest.mark.parametrize("diffusion", [0.0, 0.5])
-def test_partial_continuity_evaluation_is_the_full_one_for_the_active_particles(diffusion) -> None:
-    """(With the ell diffusion too: it reads the halo's rho_sum.)"""
-    cfg = _cfg(12, True, diffusion)
+@pytest.mark.parametrize("diffusion, preset", [(0.0, "paper"), (0.5, "paper"),
+                                               (0.5, "continuity_ve")])
+def test_partial_continuity_evaluation_is_the_full_one_for_the_active_particles(diffusion,
+                                                                                preset) -> None:
+    """(With the ell diffusion too: it reads the halo's rho_sum; and the default preset's
+    generalised volumes, X = V^p of each particle's predicted rho, and its relaxation.)"""
+    cfg = _cfg(12, True, diffusion, preset)
+    assert (cfg.sph.volume == "generalised") == (preset == "continuity_ve")
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="cblocks_halo_")), quiet=True)
     state = r.scene.setup(cfg, r.outdir)
     block = blocksteps.begin(state, r.step, 0.05)
@@ -88,13 +93,15 @@ def test_partial_continuity_evaluation_is_the_full_one_for_the_active_particles(
     assert _check_partial_against_full(state, r.step, block, 8) > 0
 
 
-def test_partial_continuity_evaluation_with_self_gravity() -> None:
+@pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
+def test_partial_continuity_evaluation_with_self_gravity(preset) -> None:
     """A small n = 3/2 star on block steps with the integrated rho, a spread of levels: the
     active particles' rates (hydro, tree gravity, the softening's continuity term from the
-    active particles' and the halo's zeta) are the full evaluation's."""
+    active particles' and the halo's zeta; with the default preset also the generalised
+    volumes' weights and the relaxation's energy term) are the full evaluation's."""
     cfg = load_config(ROOT / "inputs" / "polytrope_n1.5.nml", {
         "polytrope": {"particles": 600, "relax": "none"}, "run": {"t_end": 2.0},
-        "sph": {"density": "continuity"}, "timestep": {"individual": True},
+        "sph": {"density": "continuity", "preset": preset}, "timestep": {"individual": True},
         "output": {"plots": False, "dt_snap": 1.0, "progress_every": 10**6}})
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="cblocks_grav_")), quiet=True)
     state = r.scene.setup(cfg, r.outdir)
@@ -105,16 +112,19 @@ def test_partial_continuity_evaluation_with_self_gravity() -> None:
     assert _check_partial_against_full(state, r.step, block, 5) > 0
 
 
-def test_continuity_on_block_steps_conserves_energy_and_matches_global_accuracy() -> None:
+@pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
+def test_continuity_on_block_steps_conserves_energy_and_matches_global_accuracy(preset) -> None:
     """16^3, courant 0.18. Measured: dE/E0 at the block ends (t = 0.05, 0.1) -9.4e-4 and
     -9.9e-4 against the global-step continuity run's -7.9e-4 and -8.1e-4 (the summation block
     steps: -7.9e-4, -8.8e-4 against -7.3e-4, -7.8e-4); L1 0.0960 against 0.0961; 0.80x the
     global steps' particle updates (at this size: 141 substeps against 96 steps, so no faster
-    here, README "Continuity density"). Bounds: the block steps' 1e-3 target with a tenth for
+    here, README "Continuity density"). The default preset's iad0 (generalised volumes, the
+    diffusion and the relaxation): -8.9e-4 and -9.2e-4 against -7.9e-4 and -8.1e-4, L1 0.0976
+    against 0.0976, 0.79x the updates. Bounds: the block steps' 1e-3 target with a tenth for
     rounding on another machine (the figure is 9.9e-4), the difference to the global run
     3e-4, L1 within 0.01 (the summation block-step test's margin), updates below 0.9x."""
-    cfg, res, synced = sedov16(True)
-    _, res_g, synced_g = sedov16(False)
+    cfg, res, synced = sedov16(True, preset)
+    _, res_g, synced_g = sedov16(False, preset)
     for e, e_g in zip(synced, synced_g):
         assert abs(e) < 1.1e-3, synced
         assert abs(e - e_g) < 3e-4, (synced, synced_g)
@@ -123,8 +133,9 @@ def test_continuity_on_block_steps_conserves_energy_and_matches_global_accuracy(
     assert res.updates < 0.9 * res_g.updates, (res.updates, res_g.updates)
 
 
-def test_restart_mid_block_is_bit_exact_with_continuity(tmp_path: Path) -> None:
-    restart_inside_a_block_matches(_cfg(10, True), tmp_path, 6, 14,
+@pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
+def test_restart_mid_block_is_bit_exact_with_continuity(tmp_path: Path, preset) -> None:
+    restart_inside_a_block_matches(_cfg(10, True, preset=preset), tmp_path, 6, 14,
                                    ("pos", "vel", "u", "h", "rho", "rho_half", "rho_rate", "acc",
                                     "dudt", "drhodt", "tick0", "tick1", "level"))
 

@@ -149,24 +149,41 @@ def huge_courant(monkeypatch, factor: float = 100.0) -> None:
     monkeypatch.setattr(Step, "from_config", classmethod(make))
 
 
-def test_kdk_step_with_a_hundredfold_step_raises() -> None:
-    cfg = config()
+#: what a hundredfold step breaks first: the summation density's u goes negative; the
+#: integrated density (the default preset's iad0) keeps rho and u positive whatever the step
+#: (ln rho is integrated exactly), so its guard is the step times d ln rho/dt (MAX_DLNRHO)
+TOO_LONG = {"paper": "negative internal energy", "continuity_ve": "integrated density"}
+
+
+def _preset(run: str, preset: str) -> str:
+    return NML.format(run=run, dt_snap="{dt_snap}").replace("&sph nb=50", f"&sph nb=50 preset='{preset}'")
+
+
+@pytest.mark.parametrize("preset", list(TOO_LONG))
+def test_kdk_step_with_a_hundredfold_step_raises(preset) -> None:
+    cfg = config_from_text(_preset("", preset).format(dt_snap="0.002"))
     solver = Step.from_config(cfg)
     state = driver.scene_module("sedov").setup(cfg)
     state.dt = solver.compute(state).dt
     before = {k: getattr(state, k).copy() for k in FLOAT_FIELDS}
-    with pytest.raises(RuntimeFailure, match="negative|NaN|non-finite"):
+    with pytest.raises(RuntimeFailure, match=TOO_LONG[preset]):
         kdk_step(state, solver, 100.0 * state.dt)
     for k, v in before.items():  # the step builds a new state: the old one is untouched
         assert np.array_equal(getattr(state, k), v), k
+    kdk_step(state, solver, state.dt)           # the step the criteria chose is taken
 
 
-def test_run_with_a_hundredfold_step_leaves_the_last_good_snapshot(tmp_path, monkeypatch) -> None:
+@pytest.mark.parametrize("preset, individual", [("paper", False), ("continuity_ve", False),
+                                                ("continuity_ve", True)])
+def test_run_with_a_hundredfold_step_leaves_the_last_good_snapshot(tmp_path, monkeypatch, preset,
+                                                                   individual) -> None:
     huge_courant(monkeypatch)
     out = tmp_path / "out"
+    text = _preset("", preset).format(dt_snap="0.1") + (
+        "&timestep individual=.true. /\n" if individual else "&timestep individual=.false. /\n")
     with pytest.raises(RuntimeFailure) as exc:
-        driver.run(config(dt_snap=0.1), output_dir=out, quiet=True, max_steps=20)
-    assert_stopped_cleanly(exc, out, "internal energy")
+        driver.run(config_from_text(text), output_dir=out, quiet=True, max_steps=20)
+    assert_stopped_cleanly(exc, out, TOO_LONG[preset])
 
 
 def test_restart_from_last_good_continues_the_numbering(tmp_path, monkeypatch) -> None:
