@@ -46,6 +46,11 @@ import importlib
 root = sys.argv[4]
 if case.startswith("star2e4"):
     over = {"polytrope": {"particles": 20000, "relax": "none"}, "output": {"plots": False}}
+    try:                              # the paper's iad0, where &sph preset exists
+        load_config(root + "/inputs/polytrope_n1.5.nml", {**over, "sph": {"preset": "paper"}})
+        over["sph"] = {"preset": "paper"}
+    except Exception:
+        pass
     if case == "star2e4_shared":      # one tree for neighbours and gravity, where the key exists
         try:
             cfg = load_config(root + "/inputs/polytrope_n1.5.nml", {**over, "gravity": {"tree": "shared"}})
@@ -54,7 +59,11 @@ if case.startswith("star2e4"):
     else:
         cfg = load_config(root + "/inputs/polytrope_n1.5.nml", over)
 else:
-    cfg = load_config(root + "/inputs/sedov.nml", {"sedov": {"nside": 64}, "output": {"plots": False}})
+    sed = {"sedov": {"nside": 64}, "output": {"plots": False}}
+    try:                              # the paper's iad0 (the figures' scheme), where the key exists
+        cfg = load_config(root + "/inputs/sedov.nml", {**sed, "sph": {"preset": "paper"}})
+    except Exception:                 # a checkout before &sph preset: its default is the paper's
+        cfg = load_config(root + "/inputs/sedov.nml", sed)
 nthr = set_threads(threads)
 scene = importlib.import_module("pysph_iad.scenes." + cfg.run.scene)
 with tempfile.TemporaryDirectory() as tmp:

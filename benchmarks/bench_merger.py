@@ -34,7 +34,7 @@ def measure(particles: int, scheme: str, repeat: int, threads: int) -> dict[str,
 
     set_threads(threads)
     cfg = load_config(ROOT / "inputs/wd_merger.nml",
-                      {"wd_merger": {"particles": particles, "relaxed_star": ""}, "sph": {"scheme": scheme}})
+                      {"wd_merger": {"particles": particles, "relaxed_star": ""}, "sph": {"scheme": scheme, "preset": "paper"}})
     scfg = star_config(cfg)
     st = binary(cfg, poly.place(scfg, poly.model(scfg)))
     step = Step.from_config(cfg)

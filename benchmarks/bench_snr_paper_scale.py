@@ -65,7 +65,7 @@ def main() -> None:
         snr |= {"relax": "tangential", "relax_max_steps": a.relax_steps, "relax_tol": 1e-9}
     else:
         snr["relax"] = "none"
-    cfg = load_config(ROOT / "inputs" / "snr.nml", {"snr": snr, "sph": {"nb": a.nb, "scheme": a.scheme},
+    cfg = load_config(ROOT / "inputs" / "snr.nml", {"snr": snr, "sph": {"nb": a.nb, "scheme": a.scheme, "preset": "paper"},
                                                    "viscosity": {"direction": a.direction}})
     t = time.perf_counter()
     state = setup(cfg)

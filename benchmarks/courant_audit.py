@@ -27,6 +27,8 @@ from pysph_iad.loader import config_from_text
 from pysph_iad.scenes.noh.model import measure
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the audit's figures (README) were measured on the paper's iad0
+PAPER = {"sph": {"preset": "paper"}}
 
 
 def noh(signal: str, courant: float, threads: int, nside: int) -> dict[str, float]:
@@ -34,7 +36,7 @@ def noh(signal: str, courant: float, threads: int, nside: int) -> dict[str, floa
     text = text.replace("  courant = 0.2", f"  courant = {courant}\n  signal = '{signal}'")
     text = text.replace("  nside = 100", f"  nside = {nside}")
     text = text.replace("  dt_snap = 0.1", "  dt_snap = 0.1\n  plots = .false.")
-    cfg = config_from_text(text, f"<noh2d {signal} {courant}>")
+    cfg = config_from_text(text, f"<noh2d {signal} {courant}>", overrides=PAPER)
     out = Path(tempfile.mkdtemp(prefix=f"courant_{signal}_{courant}_"))
     c0 = time.process_time()
     res = run(cfg, output_dir=out, quiet=True, threads=threads)
@@ -51,7 +53,7 @@ def polytrope(signal: str, courant: float, threads: int, relaxed: Path | None) -
     text = (ROOT / "inputs/polytrope_n1.5.nml").read_text().replace("t_end = 100.0", "t_end = 10.0")
     text = text.replace("&output\n", f"&timestep\n  courant = {courant}\n  signal = '{signal}'\n/\n"
                         "&output\n  plots = .false.\n")
-    over = {"polytrope": {"relaxed_star": str(relaxed)}} if relaxed is not None else None
+    over = {**PAPER, **({"polytrope": {"relaxed_star": str(relaxed)}} if relaxed is not None else {})}
     cfg = config_from_text(text, f"<polytrope {signal} {courant}>", overrides=over)
     out = Path(tempfile.mkdtemp(prefix=f"courant_star_{signal}_{courant}_"))
     c0 = time.process_time()

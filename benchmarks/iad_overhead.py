@@ -112,7 +112,8 @@ def config(scheme: str, theta: float):
         "&run scene = 'sedov', t_end = 1 /",     # the scene is a placeholder: the step never reads it
         overrides={"domain": {"ndim": 3, "box_lo": [lo] * 3, "box_hi": [hi] * 3,
                               "periodic": [False] * 3},
-                   "sph": {"scheme": scheme, "nb": 100.0, "kernel": "sinc", "kernel_index": 5.0},
+                   "sph": {"scheme": scheme, "nb": 100.0, "kernel": "sinc", "kernel_index": 5.0,
+                           "preset": "paper"},
                    "eos": {"kind": "ideal", "gamma": 4.0 / 3.0},
                    "gravity": {"enabled": True, "theta": theta, "quadrupole": True}})
 

@@ -22,8 +22,10 @@ Cases (each a shipped namelist with overrides, run one at a time into its own fo
 * ``thermal_wave``: ``inputs/thermal_wave.nml`` at ``--tw-nb`` (25) on the lattice or
   (``--tw-distribution perturbed``) the perturbed lattice: L2 and max error.
 
-``--set group.key=value`` (repeatable) adds namelist overrides to every case (e.g. an AV
-switch, a volume exponent); ``--tag`` names the set in the folders and the table. Runs use
+Every case starts from ``&sph preset = 'paper'`` (summation density, the schemes as the
+paper has them); ``--set sph.preset=continuity_ve --volumes generalised`` runs the default
+preset's iad0. ``--set group.key=value`` (repeatable) adds namelist overrides to every case
+(e.g. an AV switch, a volume exponent); ``--tag`` names the set in the folders and the table. Runs use
 ``--threads`` (2) OpenMP threads. Writes ``method_table.md`` and ``method_table.json`` in
 ``--output`` and prints the table.
 """
@@ -112,7 +114,7 @@ def sedov_case(args, scheme, volume, deposit, extra) -> dict:
 
     dep = {"deposit": deposit, **({"r_deposit": 0.2} if deposit == "gaussian" else {})}
     from pysph_iad.scenes.sedov import GLOBAL_STEPS    # the schemes at fixed global steps
-    over = merge({"sedov": {"nside": args.nside, **dep}, "sph": {"scheme": scheme, "volume": volume},
+    over = merge({"sedov": {"nside": args.nside, **dep}, "sph": {"scheme": scheme, "volume": volume, "preset": "paper"},
                   "output": {"dt_snap": 0.1}, "timestep": dict(GLOBAL_STEPS)}, extra)
     out = args.output / f"sedov{args.nside}_{deposit}_{scheme}_{volume}{args.tag and '_' + args.tag}"
     cfg, state, _, steps, wall = run_case("sedov.nml", over, out, args.threads, args.reuse)
@@ -132,7 +134,7 @@ def sedov_case(args, scheme, volume, deposit, extra) -> dict:
 
 
 def polytrope_case(args, scheme, volume, star, extra) -> dict:
-    over = merge({"sph": {"scheme": scheme, "volume": volume}}, extra)
+    over = merge({"sph": {"scheme": scheme, "volume": volume, "preset": "paper"}}, extra)
     out = args.output / f"polytrope_{star}_{scheme}_{volume}{args.tag and '_' + args.tag}"
     _, _, rep, steps, wall = run_case(f"polytrope_{star}.nml", over, out, args.threads, args.reuse)
     return {"scene": f"polytrope {star}", "scheme": scheme, "volume": volume,
@@ -143,7 +145,7 @@ def polytrope_case(args, scheme, volume, star, extra) -> dict:
 
 def thermal_case(args, scheme, volume, extra) -> dict:
     from pysph_iad.scenes.thermal_wave.wave import measure
-    over = merge({"sph": {"scheme": scheme, "volume": volume, "nb": float(args.tw_nb)},
+    over = merge({"sph": {"scheme": scheme, "volume": volume, "preset": "paper", "nb": float(args.tw_nb)},
                   "thermal_wave": {"distribution": args.tw_distribution}}, extra)
     out = args.output / (f"thermal_wave_{args.tw_distribution}_nb{args.tw_nb}_{scheme}_{volume}"
                          f"{args.tag and '_' + args.tag}")

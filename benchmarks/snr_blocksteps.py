@@ -46,7 +46,7 @@ def main() -> None:
             snr["ambient_gap"] = a.ambient_gap
         t_end = a.t_end_yr * YR
         cfg = load_config(ROOT / "inputs" / "snr.nml", {
-            "snr": snr, "run": {"t_end": t_end},
+            "snr": snr, "run": {"t_end": t_end}, "sph": {"preset": "paper"},
             "output": {"dt_snap": t_end, "plots": False},
             "timestep": {"individual": mode == "individual"}})
         out = Path(tempfile.mkdtemp(prefix=f"snr_{mode}_"))

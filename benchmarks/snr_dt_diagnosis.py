@@ -95,7 +95,7 @@ def main() -> None:
         snr |= {"relax": "tangential", "relax_max_steps": a.relax_steps, "relax_tol": 1e-9}
     else:
         snr["relax"] = "none"
-    over = {"snr": snr, "sph": {"nb": a.nb, "scheme": a.scheme, "nb_floor": a.nb_floor}}
+    over = {"snr": snr, "sph": {"nb": a.nb, "scheme": a.scheme, "nb_floor": a.nb_floor, "preset": "paper"}}
     for kv in a.set:
         key, val = kv.split("=", 1)
         grp, name = key.split(".")

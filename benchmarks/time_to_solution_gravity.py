@@ -49,7 +49,7 @@ def config(particles: int, individual: bool, t_end: float, dt_snap: float, star:
     scene = {"particles": particles}
     if star is not None:
         scene["relaxed_star"] = str(star)
-    over = {"polytrope": scene, "run": {"t_end": t_end},
+    over = {"polytrope": scene, "run": {"t_end": t_end}, "sph": {"preset": "paper"},
             "timestep": {"individual": individual} | (extra or {}),
             "output": {"plots": False, "dt_snap": dt_snap, "progress_every": 10**6}}
     return load_config(N15, over)
@@ -167,6 +167,7 @@ def merger(individual: bool, t_end: float, dt_snap: float, threads: int, particl
     from pysph_iad.shipped import shipped_namelist
     over = {"wd_merger": {"particles": particles, "relaxed_star": str(star)},
             "run": {"t_end": t_end}, "timestep": {"individual": individual},
+            "sph": {"preset": "paper"},
             "output": {"plots": False, "dt_snap": dt_snap, "progress_every": 10**6}}
     cfg = load_config(shipped_namelist("wd_merger.nml"), over)
     out = Path(tempfile.mkdtemp(prefix=f"ttsg_merger_{individual}_"))
@@ -202,7 +203,7 @@ def main_merger(args) -> None:
     from pysph_iad.shipped import shipped_namelist
     warm_up(load_config(shipped_namelist("wd_merger.nml"),
                         {"wd_merger": {"particles": args.particles, "relaxed_star": str(star)},
-                         "output": {"plots": False}}), args.threads)
+                         "sph": {"preset": "paper"}, "output": {"plots": False}}), args.threads)
     rows = []
     for individual in (True, False):
         r = merger(individual, args.t_end, args.dt_snap, args.threads, args.particles, star)

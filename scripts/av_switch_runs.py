@@ -44,6 +44,8 @@ def main() -> None:
     ap.add_argument("scene", choices=("sedov", "polytrope_n1.5", "polytrope_n2.5"))
     ap.add_argument("--nside", type=int, default=32)
     ap.add_argument("--scheme", default=None)
+    ap.add_argument("--preset", default="paper", help="&sph preset (default 'paper': the "
+                    "README's switch figures were measured on the paper's iad0)")
     ap.add_argument("--deposit", default="kernel")
     ap.add_argument("--r-deposit", type=float, default=None,
                     help="&sedov r_deposit (0.2: the issue's exp(-r^2/0.1^2) Gaussian)")
@@ -69,6 +71,7 @@ def main() -> None:
         text = set_key(text, "timestep", "courant", repr(args.courant))
     if args.scheme:
         text = set_key(text, "sph", "scheme", f"'{args.scheme}'")
+    text = set_key(text, "sph", "preset", f"'{args.preset}'")
     if args.scene == "sedov":
         text = set_key(text, "sedov", "nside", str(args.nside))
         text = set_key(text, "sedov", "deposit", f"'{args.deposit}'")

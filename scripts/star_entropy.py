@@ -31,8 +31,11 @@ import numpy as np
 
 
 def _config(nml: str, sets: list[str]):
+    """The namelist with ``group.key=value`` sets, from &sph preset = 'paper' (the schemes as
+    the paper has them: the README's commands add the keys of each variant; a set of
+    sph.preset wins)."""
     from pysph_iad.loader import load_config
-    over: dict[str, dict] = {}
+    over: dict[str, dict] = {"sph": {"preset": "paper"}}
     for item in sets:
         key, _, val = item.partition("=")
         group, _, name = key.partition(".")

@@ -53,8 +53,11 @@ def config(ndim: int, scheme: str = "iad0", periodic: bool = True, nb: float = 1
            kernel: str = "sinc", index: float = 5.0, **groups: dict) -> Config:
     """A run configuration for a box [-0.5, 0.5]^ndim (scene 'sedov' as a placeholder: the
     step never reads the scene), with &sph scheme, nb, kernel and index, and any other group's
-    keys given as ``group={key: value}`` (e.g. ``conduction={'enabled': True, 'kappa': 2.0}``)."""
-    sph = {"scheme": scheme, "nb": nb, "kernel": kernel, "kernel_index": index, **groups.pop("sph", {})}
+    keys given as ``group={key: value}`` (e.g. ``conduction={'enabled': True, 'kappa': 2.0}``).
+    &sph starts from preset = 'paper' (each scheme's own form, the summation density) unless
+    ``sph`` sets it: a test names the density and volume keys it means."""
+    sph = {"scheme": scheme, "preset": "paper", "nb": nb, "kernel": kernel, "kernel_index": index,
+           **groups.pop("sph", {})}
     domain = {"ndim": ndim, "periodic": [periodic] * 3, **groups.pop("domain", {})}
     return config_from_text("&run scene = 'sedov', t_end = 1 /",
                             overrides={"sph": sph, "domain": domain, **groups})

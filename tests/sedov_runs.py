@@ -33,10 +33,16 @@ def global_steps(text: str) -> str:
     return out
 
 
-def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra: str = "") -> str:
+def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra: str = "",
+               preset: str = "paper") -> str:
+    """The shipped Sedov namelist at the method tables' global steps with this size, scheme, nb
+    and &sph preset (default 'paper': the schemes as the paper has them, summation density)."""
     text = global_steps((ROOT / ("inputs/sedov.nml" if ndim == 3 else "inputs/sedov2d.nml")).read_text())
     text = text.replace("nside = 32", f"nside = {nside}").replace("nside = 128", f"nside = {nside}")
-    text = text.replace("scheme = 'iad0'", f"scheme = '{scheme}'")
+    text = re.sub(r"(?m)^\s*preset\s*=.*\n", "", text)   # the shipped namelist's own preset
+    text, n = re.subn(r"(?m)^(\s*)scheme = 'iad0'", rf"\g<1>scheme = '{scheme}'\n\g<1>preset = '{preset}'", text)
+    if n != 1:
+        raise ValueError("no single scheme = 'iad0' line in the Sedov namelist")
     text = text.replace("nb = 100.0", f"nb = {nb}").replace("nb = 50.0", f"nb = {nb}")
     return text.replace("  dt_snap = 0.02", "  dt_snap = 0.05\n  plots = .false." + extra)
 

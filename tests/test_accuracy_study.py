@@ -16,7 +16,10 @@ from pysph_iad.studies import accuracy
 def test_methods_are_a_scheme_and_modifiers() -> None:
     assert accuracy.parse_method("hybrid+ve+av") == ("hybrid", ("ve", "av"))
     over = accuracy.overrides("sedov", "iad0+ve+av+bs", 12)
-    assert over["sph"] == {"scheme": "iad0", "volume": "generalised"}
+    assert over["sph"] == {"scheme": "iad0", "preset": "paper", "volume": "generalised"}
+    # every method starts from the paper's forms; +cve takes the default preset
+    assert accuracy.overrides("sedov", "iad0+cve", 12)["sph"] == {"scheme": "iad0",
+                                                                  "preset": "continuity_ve"}
     assert over["viscosity"] == {"switch": "cullen_dehnen"}
     # the study's Sedov runs at the method tables' global steps; +bs switches block steps on
     from pysph_iad.scenes.sedov import GLOBAL_STEPS

@@ -32,10 +32,14 @@ def _star(n: int) -> str:
 
 
 def _cfg(n: int, individual: bool, t_end: float = 2.0, dt_snap: float = 1.0,
-         relaxed: str | None = None, tree: str = "octree"):
+         relaxed: str | None = None, tree: str = "octree", preset: str = "paper"):
+    """The shipped n = 3/2 namelist at n particles; &sph preset = ``preset`` (default 'paper':
+    the summation density these tests were measured with; the shipped namelist's own is
+    'continuity_ve', on block steps in tests/test_continuity_blocks.py)."""
     scene = {"particles": n, "relax_max_steps": 40}
     scene["relaxed_star"] = _star(n) if relaxed is None else relaxed
     return load_config(N15, {"polytrope": scene, "run": {"t_end": t_end},
+                             "sph": {"preset": preset},
                              "gravity": {"tree": tree},
                              "timestep": {"individual": individual},
                              "output": {"plots": False, "dt_snap": dt_snap, "progress_every": 10**6}})

@@ -163,8 +163,9 @@ def test_a_bad_integrated_density_fails_loudly() -> None:
 
 
 def test_continuity_keys_are_validated() -> None:
-    with pytest.raises(ConfigError, match="density"):
-        config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' volume='generalised' /")
+    with pytest.raises(ConfigError, match="volume_weights"):   # generalised needs crossed weights
+        config_from_text("&run scene='sedov' t_end=1 / &sph preset='paper' density='continuity' "
+                         "volume='generalised' /")
     # block steps are supported (tests/test_continuity_blocks.py)
     assert config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' / "
                             "&timestep individual=.true. /").timestep.individual
@@ -173,7 +174,7 @@ def test_continuity_keys_are_validated() -> None:
 
 
 NML = """&run scene='sedov' t_end=0.1 /
-&sph nb=50 scheme='{scheme}' density='{density}' /
+&sph nb=50 scheme='{scheme}' preset='paper' density='{density}' /
 &output dt_snap=0.001 plots=.false. progress_every=1000 /
 &sedov nside=12 /
 """

@@ -119,7 +119,8 @@ def test_restart_is_bit_exact_with_the_diffusion(tmp_path) -> None:
 
 def test_diffusion_key_is_validated() -> None:
     with pytest.raises(ConfigError, match="continuity_diffusion"):
-        config_from_text("&run scene='sedov' t_end=1 / &sph continuity_diffusion=0.5 /")
+        config_from_text("&run scene='sedov' t_end=1 / &sph density='summation' "
+                         "continuity_diffusion=0.5 /")
     with pytest.raises(ConfigError, match="continuity_diffusion"):
         config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' "
                          "continuity_diffusion=-0.5 /")

@@ -68,7 +68,8 @@ def test_a_uniform_offset_decays_at_fixed_energy(k) -> None:
 
 def test_relaxation_key_is_validated() -> None:
     with pytest.raises(ConfigError, match="continuity_relaxation"):
-        config_from_text("&run scene='sedov' t_end=1 / &sph continuity_relaxation=50 /")
+        config_from_text("&run scene='sedov' t_end=1 / &sph density='summation' "
+                         "continuity_relaxation=50 /")
     with pytest.raises(ConfigError, match="continuity_relaxation"):
         config_from_text("&run scene='sedov' t_end=1 / &sph density='continuity' "
                          "continuity_relaxation=-1 /")

@@ -25,9 +25,12 @@ N15 = ROOT / "inputs" / "polytrope_n1.5.nml"
 N25 = ROOT / "inputs" / "polytrope_n2.5.nml"
 
 
-def small(path: Path = N15, **scene) -> "pt.Config":
+def small(path: Path = N15, preset: str = "paper", **scene) -> "pt.Config":
+    """The shipped namelist at 1000 particles (``scene``: more &polytrope keys); &sph preset
+    'paper' (the summation density these tests were measured with) unless ``preset`` says."""
     over = {"particles": 1000} | scene
-    return load_config(path, {"polytrope": over, "output": {"plots": False, "progress_every": 10000}})
+    return load_config(path, {"polytrope": over, "sph": {"preset": preset},
+                              "output": {"plots": False, "progress_every": 10000}})
 
 
 def radial_acceleration_vs_gravity(cfg) -> tuple[float, float]:
@@ -57,7 +60,8 @@ def layer_balance(scheme: str, lo: float, hi: float) -> float:
     """Mean a_r / g_model over the mass-fraction layer (lo, hi] of the unrelaxed stretched
     n = 5/2 star (5000 particles) with ``scheme``: > 0 pressure short of gravity, < 0 in excess."""
     cfg = load_config(N25, {"polytrope": {"particles": 5000, "placement": "stretched",
-                                          "relax": "none"}, "sph": {"scheme": scheme}})
+                                          "relax": "none"},
+                            "sph": {"scheme": scheme, "preset": "paper"}})
     star = pt.model(cfg)
     st = pt.place(cfg, star)
     Step.from_config(cfg).compute(st)
@@ -196,10 +200,13 @@ def test_self_gravitating_run_restarts_bit_exactly(tmp_path: Path) -> None:
     assert np.array_equal(sa["step"], sb["step"]) and np.array_equal(sa["rho_c"], sb["rho_c"])
 
 
-def test_barotropic_eos_keeps_u_on_the_adiabat() -> None:
+@pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
+def test_barotropic_eos_keeps_u_on_the_adiabat(preset) -> None:
+    """(With the integrated density too: the closing kick's rho gets its u, P and c.)"""
     cfg0 = small(particles=800, relax="none")
     k = pt.model(cfg0).K
     cfg = load_config(N15, {"polytrope": {"particles": 800, "relax": "none"},
+                            "sph": {"preset": preset},
                             "eos": {"kind": "polytrope", "k_polytrope": k}, "output": {"plots": False}})
     st = pt.place(cfg, pt.model(cfg))
     solver = Step.from_config(cfg)

@@ -259,7 +259,8 @@ def test_rt_restart_is_bit_exact_with_walls_and_gravity(tmp_path: Path) -> None:
 
 
 def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) -> None:
-    """``instability-study --quick`` (12 tiny runs, 17 s on the idle machine; in the default
+    """``instability-study --quick`` (17 tiny runs, 17 s on the idle machine before the five
+    ``iad0_cve`` ones were added; in the default
     suite so that the README's command is checked): every run reaches t_end and the
     three figures and the table are written, one row per run."""
     import json
@@ -268,7 +269,7 @@ def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) ->
     for name in ("noh_profiles.png", "kh_growth.png", "rt_growth.png", "instability_study.md"):
         assert (tmp_path / name).is_file(), name
     rows = json.loads((tmp_path / "instability_study.json").read_text())
-    assert len(rows) == 12 and {r["scene"] for r in rows} == {"noh", "kelvin_helmholtz", "rayleigh_taylor"}
+    assert len(rows) == 17 and {r["scene"] for r in rows} == {"noh", "kelvin_helmholtz", "rayleigh_taylor"}
 
 
 # ---------------------------------------------------------------- the set-up checks

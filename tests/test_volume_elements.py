@@ -255,13 +255,14 @@ def test_volume_keys_are_validated() -> None:
     with pytest.raises(ConfigError, match="volume_exponent"):
         config_from_text("&run scene='sedov' t_end=1 / &sph volume='generalised' volume_exponent=1.5 /")
     with pytest.raises(ConfigError, match="atwood_max"):
-        config_from_text("&run scene='sedov' t_end=1 / &sph volume='generalised' atwood_min=0.3 atwood_max=0.2 /")
+        config_from_text("&run scene='sedov' t_end=1 / &sph preset='paper' volume='generalised' "
+                         "atwood_min=0.3 atwood_max=0.2 /")
     with pytest.raises(ValueError):
         VolumeElements(estimator="density")
 
 
 NML = """&run scene='sedov' t_end=0.1 /
-&sph nb=50 scheme='{scheme}' volume='generalised' /
+&sph nb=50 scheme='{scheme}' preset='paper' volume='generalised' /
 &output dt_snap=0.001 plots=.false. progress_every=1000 /
 &sedov nside=12 /
 """

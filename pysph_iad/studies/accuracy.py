@@ -26,8 +26,10 @@ A method is a gradient scheme (``std``, ``iad0``, ``iad0_vector``, ``hybrid``) w
 modifiers: ``+ve`` generalised volume elements (``&sph volume = 'generalised'``), ``+av`` the
 Cullen-Dehnen viscosity switch, ``+bs`` individual (block) time steps, ``+cd`` continuity density
 (``&sph density = 'continuity'``: standard volumes only, so not with ``+ve``), ``+dd`` its
-diffusion of ln(rho/rho_sum) (``&sph continuity_diffusion = 0.5``: with ``+cd`` only). A
-modifier that does not
+diffusion of ln(rho/rho_sum) (``&sph continuity_diffusion = 0.5``: with ``+cd`` only), ``+cve``
+the default preset (``&sph preset = 'continuity_ve'``: with ``iad0`` the integrated density
+with generalised volumes, its diffusion and relaxation); without it every method starts from
+``preset = 'paper'`` (``iad0`` is the paper's scheme). A modifier that does not
 change a scene is skipped there (the thermal wave is conduction alone: no viscosity, no
 volume elements), with a note.
 
@@ -59,7 +61,8 @@ MODIFIERS = {"ve": ("sph", "volume", "generalised"),
              "av": ("viscosity", "switch", "cullen_dehnen"),
              "bs": ("timestep", "individual", True),
              "cd": ("sph", "density", "continuity"),
-             "dd": ("sph", "continuity_diffusion", 0.5)}
+             "dd": ("sph", "continuity_diffusion", 0.5),
+             "cve": ("sph", "preset", "continuity_ve")}
 METHODS = ("std", "iad0", "iad0_vector", "hybrid", "hybrid+ve", "iad0+ve", "iad0+av", "iad0+cd",
            "iad0+cd+dd")
 NAMELISTS = {"sedov": "sedov.nml", "thermal_wave": "thermal_wave.nml",
@@ -112,7 +115,8 @@ def overrides(scene: str, method: str, size: int, quick: bool = False,
               poly_t_end: float | None = None) -> dict:
     """The namelist overrides of one case."""
     scheme, mods = parse_method(method)
-    over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}}
+    # every method starts from the paper's forms (preset 'paper'); +cve takes the default preset
+    over: dict = {"sph": {"scheme": scheme, "preset": "paper"}, "output": {"plots": False}}
     if scene == "sedov":       # the methods compared at the README tables' global steps
         from pysph_iad.scenes.sedov import GLOBAL_STEPS
         over["timestep"] = dict(GLOBAL_STEPS)
@@ -336,7 +340,7 @@ def main(argv: list[str]) -> int:
         "a markdown summary with the error-cost front.")
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
     ap.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD",
-                    help="scheme[+ve][+av][+bs][+cd][+dd]: e.g. std iad0 hybrid+ve iad0+av iad0+cd+dd (default: "
+                    help="scheme[+ve][+av][+bs][+cd][+dd][+cve]: e.g. std iad0 hybrid+ve iad0+av iad0+cd+dd iad0+cve (default: "
                     + " ".join(METHODS) + ")")
     ap.add_argument("--sedov-sizes", type=int, nargs="+", default=None, metavar="NSIDE")
     ap.add_argument("--tw-sizes", type=int, nargs="+", default=None, metavar="NSIDE")

@@ -1,9 +1,10 @@
 """``python -m pysph_iad instability-study``: paper I's 2D tests side by side for each scheme.
 
 Runs the shipped ``noh2d``, ``kelvin_helmholtz`` and ``rayleigh_taylor`` namelists with every
-method of :data:`METHODS` (std, iad0; hybrid and iad0 with generalised volumes for Noh, and
-iad0 with generalised volumes for the instabilities), plus an unseeded box of each instability
-(iad0: the noise level), into ``OUTPUT/runs/<scene>_<method>/``, and writes
+method of :data:`METHODS` (std, the paper's iad0, iad0_cve (the default preset's iad0: the
+integrated density with generalised volumes); hybrid and iad0 with generalised volumes for
+Noh, and iad0 with generalised volumes for the instabilities), plus an unseeded box of each
+instability (iad0 and iad0_cve: the noise level), into ``OUTPUT/runs/<scene>_<method>/``, and writes
 
 * ``noh_profiles.png``: the density and u against radius of every method with the exact
   solution; ``kh_growth.png``, ``rt_growth.png``: the mode amplitude against time of every
@@ -26,13 +27,16 @@ from pysph_iad.studies.common import CaseRun, case_config, run_case, save_figure
 #: method name -> &sph overrides
 METHOD_SPH = {
     "std": {"scheme": "std"},
-    "iad0": {"scheme": "iad0"},
+    "iad0": {"scheme": "iad0", "preset": "paper"},
     "hybrid": {"scheme": "hybrid"},
-    "iad0+ve": {"scheme": "iad0", "volume": "generalised"},
+    "iad0+ve": {"scheme": "iad0", "preset": "paper", "volume": "generalised"},
+    "iad0_cve": {"scheme": "iad0", "preset": "continuity_ve"},
 }
-METHODS = {"noh": ("std", "iad0", "hybrid", "iad0+ve"),
-           "kelvin_helmholtz": ("std", "iad0", "iad0+ve"),
-           "rayleigh_taylor": ("std", "iad0", "iad0+ve")}
+METHODS = {"noh": ("std", "iad0", "hybrid", "iad0+ve", "iad0_cve"),
+           "kelvin_helmholtz": ("std", "iad0", "iad0+ve", "iad0_cve"),
+           "rayleigh_taylor": ("std", "iad0", "iad0+ve", "iad0_cve")}
+#: the methods whose unseeded box (the noise level) the instabilities also run
+UNSEEDED = ("iad0", "iad0_cve")
 FILES = {"noh": "noh2d.nml", "kelvin_helmholtz": "kelvin_helmholtz.nml",
          "rayleigh_taylor": "rayleigh_taylor.nml"}
 QUICK = {"noh": {"noh": {"nside": 40}},
@@ -118,14 +122,15 @@ COLUMNS = ("scene", "method", "seeded", "n", "steps", "wall", "l1_post", "l1_pla
 
 
 def study(outdir: Path, quick: bool = False, reuse: bool = False, threads: int | None = None,
-          scenes=tuple(METHODS)) -> dict:
+          scenes=tuple(METHODS), methods=None) -> dict:
     outdir = Path(outdir)
     (outdir / "runs").mkdir(parents=True, exist_ok=True)
     rows, figures, done = [], [], {}
     for scene in scenes:
-        cases = [(m, True) for m in METHODS[scene]]
+        mine = [m for m in METHODS[scene] if methods is None or m in methods]
+        cases = [(m, True) for m in mine]
         if scene != "noh":
-            cases.append(("iad0", False))
+            cases += [(m, False) for m in UNSEEDED if m in mine]
         done[scene] = []
         for method, seeded in cases:
             cfg = case_config_for(scene, method, quick, seeded)
@@ -161,6 +166,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test)")
     ap.add_argument("--reuse", action="store_true", help="measure finished runs again instead of rerunning")
     ap.add_argument("--scenes", nargs="+", choices=tuple(METHODS), default=list(METHODS))
+    ap.add_argument("--methods", nargs="+", choices=tuple(METHOD_SPH), default=None,
+                    help="only these methods (default: each scene's all: std, iad0 (the "
+                    "paper's), hybrid (Noh), iad0+ve, iad0_cve (the default preset's iad0))")
     a = ap.parse_args(argv)
-    study(a.output, quick=a.quick, reuse=a.reuse, threads=a.threads, scenes=tuple(a.scenes))
+    study(a.output, quick=a.quick, reuse=a.reuse, threads=a.threads, scenes=tuple(a.scenes),
+          methods=a.methods)
     return 0

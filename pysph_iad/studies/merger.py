@@ -17,8 +17,10 @@ stars are kept in ``DIR/stars/`` and reused by later studies), then writes
   rigid rotation, beside the paper's findings;
 * ``runs/<scheme>/``: each run's snapshots, diagnostics and ``merger_report.json``.
 
-Schemes: ``iad0``, ``std``, and ``hybrid_gv`` (the hybrid gradient with generalised volume
-elements, the volume-element study's best; not in the paper). ``--quick``: a smoke test
+Schemes: ``iad0`` (the paper's: &sph preset = 'paper'), ``std``, ``hybrid_gv`` (the hybrid
+gradient with generalised volume elements, the volume-element study's best; not in the paper)
+and ``iad0_cve`` (preset 'continuity_ve': IAD0 on the integrated density with generalised
+volumes, the code's default for iad0). ``--quick``: a smoke test
 (300 particles per star, a strong short braking, 6 s), not a measurement.
 """
 from __future__ import annotations
@@ -36,8 +38,9 @@ from pysph_iad.studies import common
 
 NAMELIST = "wd_merger.nml"
 #: scheme label -> &sph keys
-SCHEMES = {"iad0": {"scheme": "iad0"}, "std": {"scheme": "std"},
-           "hybrid_gv": {"scheme": "hybrid", "volume": "generalised"}}
+SCHEMES = {"iad0": {"scheme": "iad0", "preset": "paper"}, "std": {"scheme": "std"},
+           "hybrid_gv": {"scheme": "hybrid", "volume": "generalised"},
+           "iad0_cve": {"scheme": "iad0", "preset": "continuity_ve"}}
 QUICK = {"particles": 300, "t_end": 6.0, "braking_k0": 0.5, "braking_period": 3.0}
 #: the paper's times of Figs. 10 (IAD0) and 11 (STD), in units of its P = 29.3 s
 PAPER_TIMES = {"iad0": (0.31, 2.8, 4.3, 7.7), "std": (0.23, 2.15, 3.3, 7.4)}
@@ -48,7 +51,7 @@ PAPER = ("The paper (2 x 2e4 particles, P = 29.3 s): Roche-lobe overflow once d1
          "(onion-like layers) than in STD; STD core in rigid rotation below M_r ~ 0.8 Msun, "
          "IAD0 never rigid below 1 Msun; Keplerian beyond.")
 _STYLE = {"iad0": dict(color="C3", ls="-"), "std": dict(color="C0", ls="--"),
-          "hybrid_gv": dict(color="C2", ls="-.")}
+          "hybrid_gv": dict(color="C2", ls="-."), "iad0_cve": dict(color="C1", ls=":")}
 _SERIES = ("scheme", "time", "t_over_p", "separation", "separation_rs", "lz_lz0", "l_l0",
            "e_budget_drift", "transferred", "unbound", "iad_fallbacks", "few_neighbours")
 _SUMMARY = ("scheme", "particles_per_star", "steps", "wall_s", "t_end_over_p",

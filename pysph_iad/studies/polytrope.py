@@ -63,7 +63,7 @@ def case_config(index: float, scheme: str, particles: int | None = None, quick: 
                 inputs: Path | None = None) -> Config:
     """The shipped namelist with the scheme (and particles) set; ``fraction`` runs only that
     fraction of its t_end (``quick``: QUICK_PERIODS and QUICK_PARTICLES unless given)."""
-    over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}}
+    over: dict = {"sph": {"scheme": scheme, "preset": "paper"}, "output": {"plots": False}}  # the paper's forms
     if quick:
         particles = particles or QUICK_PARTICLES
         fraction = fraction or QUICK_PERIODS

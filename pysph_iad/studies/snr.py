@@ -56,7 +56,7 @@ PAPER_TABLE1 = {
 QUICK = {"ejecta_particles": 300, "t_end_yr": 60.0, "nb": 50.0, "relax_max_steps": 10}
 _STYLE = {"iad0": dict(color="C3", ls="-"), "std": dict(color="C0", ls="--"),
           "iad0_vector": dict(color="C2", ls="-"), "hybrid": dict(color="C1", ls="-."),
-          "iad0_generalised": dict(color="C4", ls=":")}
+          "iad0_generalised": dict(color="C4", ls=":"), "iad0_cve": dict(color="C5", ls="-")}
 
 
 def case_name(scheme: str, generalised: bool = False) -> str:
@@ -67,7 +67,10 @@ def case_config(scheme: str, generalised: bool = False, ejecta: int | None = Non
                 placement: str | None = None, delta: float | None = None, quick: bool = False,
                 t_end_yr: float | None = None, inputs: Path | None = None,
                 ambient_gap: float | None = None):
-    over: dict = {"sph": {"scheme": scheme}, "output": {"plots": False}, "snr": {}}
+    # 'iad0' is the paper's (preset 'paper'); 'iad0_cve' the default preset's iad0
+    sph = ({"scheme": "iad0", "preset": "continuity_ve"} if scheme == "iad0_cve"
+           else {"scheme": scheme, "preset": "paper"})
+    over: dict = {"sph": sph, "output": {"plots": False}, "snr": {}}
     if ambient_gap is not None:
         over["snr"]["ambient_gap"] = float(ambient_gap)
     if generalised:
@@ -309,7 +312,9 @@ def main(argv: list[str]) -> int:
         "Supernova remnant (the paper's section 3.1): run inputs/snr.nml with each scheme; "
         "write Table 1 (beside the paper's), Figs. 4 and 6 and the Rayleigh-Taylor growth curves.")
     ap.add_argument("--schemes", nargs="+", default=list(SCHEMES),
-                    choices=["std", "iad0", "iad0_vector", "hybrid"])
+                    choices=["std", "iad0", "iad0_vector", "hybrid", "iad0_cve"],
+                    help="iad0: the paper's (&sph preset = 'paper'); iad0_cve: preset "
+                    "'continuity_ve' (the integrated density with generalised volumes)")
     ap.add_argument("--generalised", action="store_true",
                     help="also iad0 with generalised volume elements")
     ap.add_argument("--ejecta", type=int, default=None, metavar="N",

@@ -53,7 +53,7 @@ class Case:
 def case_config(distribution: str, nb: float, scheme: str, nside: int | None = None,
                 inputs: Path | None = None) -> Config:
     """The shipped namelist of the distribution with nb and scheme (and nside) overridden."""
-    over: dict = {"sph": {"nb": float(nb), "scheme": scheme}}
+    over: dict = {"sph": {"nb": float(nb), "scheme": scheme, "preset": "paper"}}  # the paper's forms
     if nside is not None:
         over["thermal_wave"] = {"nside": int(nside)}
     return common.case_config(NAMELISTS[distribution], over, inputs)

@@ -156,7 +156,7 @@ def star_meta(cfg: Config) -> dict[str, object]:
     p = cfg.scene
     return {"PolytropeIndex": float(p.index), "StarMass_Msun": float(p.mass),
             "StarRadius_cm": float(p.radius), "Gamma": float(cfg.eos.gamma),
-            "RelaxedWith": cfg.sph.scheme}
+            "RelaxedWith": cfg.sph.method_label}
 
 
 def load_relaxed(cfg: Config) -> ParticleState:

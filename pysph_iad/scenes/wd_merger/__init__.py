@@ -50,10 +50,12 @@ STAR_META = (("PolytropeIndex", "index"), ("StarMass_Msun", "mass"), ("StarRadiu
 
 
 def star_file(cfg) -> str:
-    """relaxed_star with ``{scheme}`` and ``{particles}`` replaced by the run's &sph scheme
-    and the particles per star ('' stays '')."""
+    """relaxed_star with ``{scheme}`` and ``{particles}`` replaced by the run's method
+    (:attr:`SphConfig.method_label`: the scheme, and its density and volumes when they are not
+    the summation and standard ones) and the particles per star ('' stays '')."""
     p = cfg.scene
-    return p.relaxed_star.replace("{scheme}", cfg.sph.scheme).replace("{particles}", str(p.particles))
+    return p.relaxed_star.replace("{scheme}", cfg.sph.method_label).replace(
+        "{particles}", str(p.particles))
 
 
 def relaxed_star_problem(cfg) -> str:

@@ -92,8 +92,8 @@ def relaxed_star(cfg: Config, outdir: Path | None = None, log=print) -> Particle
                 raise ConfigError(str(cfg.path or "<namelist>"), "wd_merger", "relaxed_star",
                                   f"{path} holds a star with {key} = {have!r}, not {want!r}")
         with_ = str(got.get("RelaxedWith", "?"))
-        note = "" if with_ == cfg.sph.scheme else \
-            f" (NOTE: relaxed with {with_}, this run evolves {cfg.sph.scheme})"
+        note = "" if with_ == cfg.sph.method_label else \
+            f" (NOTE: relaxed with {with_}, this run evolves {cfg.sph.method_label})"
         log(f"wd_merger: star read from {path}: {state.n} particles{note}")
         state.vel[:] = 0.0
         state.time, state.step, state.dt, state.forces_valid = 0.0, 0, 0.0, False

@@ -38,8 +38,9 @@ class WdMergerParams:
                               "run). When the file does not exist it is built and relaxed with "
                               "this run's scheme and gravity and saved there first; empty: "
                               "built afresh into <output>/relaxed_star.hdf5. {scheme} and "
-                              "{particles} in the name become the &sph scheme and the "
-                              "particles per star. Its star must match index, mass, radius "
+                              "{particles} in the name become the run's method (the &sph "
+                              "scheme, with _gv, _cd or _cve when its volumes are generalised, "
+                              "its density integrated, or both) and the particles per star. Its star must match index, mass, radius "
                               "and gamma.")
     placement: str = param("random", choices=("random", "stretched"),
                            doc="Placement of a star built here (as &polytrope placement).")
