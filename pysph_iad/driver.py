@@ -119,7 +119,8 @@ class Run:
         path = name or snapshot_name(self.outdir, self.cfg.output.prefix, index)
         write_snapshot(path, state, ndim=d.ndim, box_lo=d.box_lo, box_hi=d.box_hi, periodic=d.periodic,
                        namelist_text=self.namelist_text,
-                       meta={"SnapshotIndex": index, "Scheme": self.cfg.sph.scheme, "Scene": self.cfg.run.scene,
+                       meta={"SnapshotIndex": index, "Scheme": self.cfg.sph.scheme,
+                             "Method": self.cfg.sph.method_label, "Scene": self.cfg.run.scene,
                              "DtCriterion": self.criterion,
                              **(self.guard.meta() if self.guard is not None else {}),
                              **(self.block.meta() if self.individual and self.block is not None else {})})

@@ -105,7 +105,7 @@ def radial_fields(state: ParticleState, ndim: int, box_lo, box_hi) -> tuple[np.n
 
 
 def _title(snapshot: Path, meta: SnapshotMeta) -> str:
-    scheme = meta.meta.get("Scheme", "?")
+    scheme = meta.meta.get("Method", meta.meta.get("Scheme", "?"))
     return f"{snapshot.name}: t = {meta.time:.4g} (step {meta.step}), scheme {scheme}"
 
 
@@ -179,7 +179,7 @@ def plot_snapshot(snapshot: Path, out_dir: Path | None = None,
     solution = _exact_solution(meta, exact)
     title = _title(snapshot, meta)
     from pysph_iad.pictures import draw_snapshot
-    pic_title = f"{snapshot.name} (step {meta.step}, scheme {meta.meta.get('Scheme', '?')})"
+    pic_title = f"{snapshot.name} (step {meta.step}, scheme {meta.meta.get('Method', meta.meta.get('Scheme', '?'))})"
     pictures = draw_snapshot(snapshot, out, pic_title, npix)
     return [*pictures,
             _save(_profiles_figure(state, meta, title, solution), out / f"{snapshot.stem}_profiles.png")]

@@ -168,7 +168,7 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
             cosmo.attrs["Scale-factor"] = np.array([1.0])
             cosmo.attrs["Redshift"] = np.array([0.0])
             f.create_group("HydroScheme").attrs["Scheme"] = np.bytes_(
-                f"pysph_iad {(meta or {}).get('Scheme', '')}".strip())
+                f"pysph_iad {(meta or {}).get('Method', (meta or {}).get('Scheme', ''))}".strip())
             f.create_group("SubgridScheme")
             gas = f.create_group("PartType0")
             for name, arr in arrays.items():

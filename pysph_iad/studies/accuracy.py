@@ -84,7 +84,8 @@ _INERT = {"thermal_wave": {"ve": "conduction alone: the volume elements enter no
                            "av": "conduction alone: no viscosity",
                            "bs": "conduction alone runs on global steps",
                            "cd": "particles held: the set-up's summation density is the only one",
-                           "dd": "particles held: the set-up's summation density is the only one"}}
+                           "dd": "particles held: the set-up's summation density is the only one",
+                           "cve": "particles held: the preset keeps the paper's forms"}}
 POINT_FILE = "accuracy_point.json"
 COLUMNS = ("scene", "method", "size", "n", "error", "l1_density", "shock_radius_error", "l2",
            "drho_c_tail", "dr_s_tail", "de_e0", "wall_s", "cpu_s", "cpu_share", "steps",

@@ -34,7 +34,7 @@ def summarise(run_dir: Path) -> dict:
     e = diag["e_tot"]
     scene = find_scene(cfg.run.scene) or Scene()
     out = {"dir": run_dir, "state": state, "cfg": cfg, "diag": diag, "scene": scene,
-           "scheme": cfg.sph.scheme, "n": state.n, "steps": int(diag["step"][-1]),
+           "scheme": cfg.sph.method_label, "n": state.n, "steps": int(diag["step"][-1]),
            "wall": float(diag["wall"][-1]), "energy_drift": float(np.max(np.abs(e - e[0])) / abs(e[0]))}
     if scene.metrics:
         out.update(scene.measure(cfg, state))

@@ -128,7 +128,7 @@ def figures(cfg: Config, state: ParticleState, outdir: Path) -> list[Path]:
     p = cfg.scene
     t, a = series(outdir)
     r = linear_rates(cfg)
-    path = growth_figure([(f"{cfg.sph.scheme}", t, a)],
+    path = growth_figure([(f"{cfg.sph.method_label}", t, a)],
                          [("linear, smoothed layer", r["rate_smooth"]), ("linear, sharp layer", r["rate_sharp"])],
                          max(p.amplitude, 1e-6), (p.fit_start, min(p.fit_end, float(state.time))),
                          f"Kelvin-Helmholtz, rho2/rho1 = {p.rho2 / p.rho1:g}, delta = {p.delta:g}, "

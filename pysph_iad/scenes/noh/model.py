@@ -157,6 +157,7 @@ def measure(cfg: Config, state: ParticleState) -> dict[str, float]:
 def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
     result = measure(cfg, state)
     result["scheme"] = cfg.sph.scheme          # type: ignore[assignment]
+    result["method"] = cfg.sph.method_label    # type: ignore[assignment]
     result["volume"] = cfg.sph.volume          # type: ignore[assignment]
     (outdir / "noh_errors.json").write_text(json.dumps(result, indent=2) + "\n")
     if "l1_post" in result:

@@ -277,10 +277,10 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
         info = read_snapshot(relaxed)[1].meta
         res["relax_steps"] = int(info.get("RelaxSteps", 0))
         res["relax_residual"] = float(info.get("RelaxResidual", math.nan))
-    res.update(scheme=cfg.sph.scheme, relax=cfg.scene.relax, index=cfg.scene.index, mass=cfg.scene.mass,
+    res.update(scheme=cfg.sph.scheme, method=cfg.sph.method_label, relax=cfg.scene.relax, index=cfg.scene.index, mass=cfg.scene.mass,
                radius=cfg.scene.radius, rho_c_analytic=model(cfg).rho_c)
     (Path(outdir) / "polytrope_report.json").write_text(json.dumps(res, indent=2) + "\n")
-    print(f"polytrope n = {cfg.scene.index:g} at t = {res['time']:.4g} s ({cfg.sph.scheme}, "
+    print(f"polytrope n = {cfg.scene.index:g} at t = {res['time']:.4g} s ({cfg.sph.method_label}, "
           f"N = {state.n}): drho_c/rho_c = {res['drho_c']:+.3g}, dR_s/R_s = {res['dr_s']:+.3g}, "
           f"E_kin/E_int = {res['ekin_eint']:.2g}, |dE|/E0 = {res['de_e0']:.2g}")
     return res

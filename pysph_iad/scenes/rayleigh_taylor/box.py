@@ -148,7 +148,7 @@ def figures(cfg: Config, state: ParticleState, outdir: Path) -> list[Path]:
     p = cfg.scene
     t, a = series(outdir)
     r = linear_rates(cfg)
-    path = growth_figure([(f"{cfg.sph.scheme}", t, a)],
+    path = growth_figure([(f"{cfg.sph.method_label}", t, a)],
                          [("linear, smoothed interface", r["rate_smooth"]), ("sqrt(A k g)", r["rate_sharp"])],
                          max(float(a[0]), 1e-6), (p.fit_start, min(p.fit_end, float(state.time))),
                          f"Rayleigh-Taylor, A = {r['atwood']:.3g}, g = {p.g:g}, delta = {p.delta:g}, "

@@ -112,6 +112,7 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
     """Written at the end of a run: errors against the exact solution (JSON) and the profile."""
     result = measure(cfg, state)
     result["scheme"] = cfg.sph.scheme  # type: ignore[assignment]
+    result["method"] = cfg.sph.method_label  # type: ignore[assignment]
     (outdir / "sedov_errors.json").write_text(json.dumps(result, indent=2) + "\n")
     print(f"Sedov at t={result['time']:.4g}: L1 density error {result['l1_density']:.4f} "
           f"(of the post-shock density), shock radius {result['shock_radius_measured']:.4f} "

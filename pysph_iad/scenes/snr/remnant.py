@@ -405,10 +405,10 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict:
     e = diag["e_tot"]
     res["de_e0_max"] = float(np.max(np.abs(e - e[0])) / abs(e[0]))
     res["steps"] = int(diag["step"][-1])
-    res.update(scheme=cfg.sph.scheme, placement=cfg.scene.ejecta_placement,
+    res.update(scheme=cfg.sph.scheme, method=cfg.sph.method_label, placement=cfg.scene.ejecta_placement,
                perturb_delta=cfg.scene.perturb_delta, perturb_mode=cfg.scene.perturb_mode)
     (Path(outdir) / "snr_report.json").write_text(json.dumps(res, indent=2) + "\n")
-    print(f"snr at t = {res['time_yr']:.4g} yr ({cfg.sph.scheme}, N = {state.n}): R_fs "
+    print(f"snr at t = {res['time_yr']:.4g} yr ({cfg.sph.method_label}, N = {state.n}): R_fs "
           f"{res['r_fs_pc']:.3f} pc (Sedov-Taylor bound {res['r_st_pc']:.3f}), R_cd "
           f"{res['r_cd_pc']:.3f}, R_rs {res['r_rs_pc']:.3f}; |dE|/E0 {res['de_e0']:.2e}, com "
           f"drift {res['com_drift']:.1e}, |L|/sum|L_i| {res['l_ratio']:.1e}; RT mode "
@@ -464,7 +464,7 @@ def profile_figure(cfg: Config, state: ParticleState, path: Path, title: str = "
     axes[1].set_xlabel("r [pc]")
     half = min(0.5 * (cfg.domain.box_hi[k] - cfg.domain.box_lo[k]) for k in range(3))
     axes[1].set_xlim(0.0, 1.05 * half / PC)      # (the box's corners lie beyond: ambient)
-    axes[0].set_title(title or f"snr {cfg.sph.scheme}, t = {state.time / YR:.0f} yr")
+    axes[0].set_title(title or f"snr {cfg.sph.method_label}, t = {state.time / YR:.0f} yr")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return Path(path)

@@ -163,10 +163,10 @@ def measure(cfg: Config, state: ParticleState) -> dict[str, float]:
 def report(cfg: Config, state: ParticleState, outdir: Path) -> dict[str, float]:
     """Written at the end of a run: the errors against eq. 26 (thermal_wave_errors.json)."""
     result: dict = measure(cfg, state)
-    result.update(scheme=cfg.sph.scheme, nb=cfg.sph.nb, distribution=cfg.scene.distribution,
+    result.update(scheme=cfg.sph.scheme, method=cfg.sph.method_label, nb=cfg.sph.nb, distribution=cfg.scene.distribution,
                   nside=cfg.scene.nside)
     (Path(outdir) / "thermal_wave_errors.json").write_text(json.dumps(result, indent=2) + "\n")
-    print(f"thermal wave at t = {result['time']:.4g} s ({cfg.sph.scheme}, nb {cfg.sph.nb:g}, "
+    print(f"thermal wave at t = {result['time']:.4g} s ({cfg.sph.method_label}, nb {cfg.sph.nb:g}, "
           f"{cfg.scene.distribution}, N = {state.n}): L2 error {result['l2']:.4f} of the wave, "
           f"max error {100 * result['linf']:.2f}% of its peak")
     return result

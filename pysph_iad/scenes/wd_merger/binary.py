@@ -100,7 +100,7 @@ def relaxed_star(cfg: Config, outdir: Path | None = None, log=print) -> Particle
         return state
     t0 = time.perf_counter()
     log(f"wd_merger: {path} does not exist: building and relaxing the star "
-        f"({cfg.scene.particles} particles, {cfg.sph.scheme}, relax = '{cfg.scene.relax}')")
+        f"({cfg.scene.particles} particles, {cfg.sph.method_label}, relax = '{cfg.scene.relax}')")
     state = poly.place(scfg, poly.model(scfg))
     info: dict[str, object] = {"RelaxSteps": 0}
     if cfg.scene.relax != "none":
@@ -374,11 +374,11 @@ def report(cfg: Config, state: ParticleState, outdir: Path) -> dict:
         fh.write("m_r_msun,r_cm,omega,omega_kepler\n")
         for row in zip(prof["m_r"], prof["r"], prof["omega"], prof["omega_kepler"]):
             fh.write(",".join(repr(float(v)) for v in row) + "\n")
-    res.update(scheme=cfg.sph.scheme, particles_per_star=state.n // 2, mass=cfg.scene.mass,
+    res.update(scheme=cfg.sph.scheme, method=cfg.sph.method_label, particles_per_star=state.n // 2, mass=cfg.scene.mass,
                radius=cfg.scene.radius, separation_rs_start=cfg.scene.separation)
     (outdir / "merger_report.json").write_text(json.dumps(res, indent=2) + "\n")
     co = res["t_coalescence"]
-    print(f"wd_merger at t = {res['time']:.4g} s ({res['t_end_over_p']:.2f} P, {cfg.sph.scheme}, "
+    print(f"wd_merger at t = {res['time']:.4g} s ({res['t_end_over_p']:.2f} P, {cfg.sph.method_label}, "
           f"N = {state.n}): separation {res['separation_start'] / cfg.scene.radius:.3f} -> "
           f"{res['separation_rs']:.3f} R_s, Lz/Lz0 = {res['lz_lz0']:.4f}, "
           f"coalescence {'at t = %.4g s' % co if co is not None else 'not reached'}, "
@@ -419,7 +419,7 @@ def figures(cfg: Config, state: ParticleState, outdir: Path) -> list[Path]:
     fig = Figure(figsize=(10, 4), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     tp = series["time"] / period
-    ax1.plot(tp, series["separation"] / 1e5, label=cfg.sph.scheme)
+    ax1.plot(tp, series["separation"] / 1e5, label=cfg.sph.method_label)
     ax1.axhline(PAPER_RL_SEPARATION / 1e5, color="grey", ls=":", label="paper's RL overflow")
     ax1.set_xlabel("t / P")
     ax1.set_ylabel("d12 (km)")
@@ -428,14 +428,14 @@ def figures(cfg: Config, state: ParticleState, outdir: Path) -> list[Path]:
     ax2.axvline(1.0, color="grey", ls=":")
     ax2.set_xlabel("t / P")
     ax2.set_ylabel("Lz / Lz0")
-    fig.suptitle(f"wd_merger ({cfg.sph.scheme}, N = {state.n}, P = {period:.3g} s)")
+    fig.suptitle(f"wd_merger ({cfg.sph.method_label}, N = {state.n}, P = {period:.3g} s)")
     path = outdir / "merger_orbit.png"
     fig.savefig(path, dpi=110)
     out.append(path)
     prof = omega_profile(cfg, state)
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.subplots()
-    ax.plot(prof["m_r"], prof["omega"], "o-", ms=3, label=f"{cfg.sph.scheme}, t = {state.time:.4g} s")
+    ax.plot(prof["m_r"], prof["omega"], "o-", ms=3, label=f"{cfg.sph.method_label}, t = {state.time:.4g} s")
     ax.plot(prof["m_r"], prof["omega_kepler"], "k--", label="Keplerian")
     ax.set_xlabel("M_r (Msun)")
     ax.set_ylabel("Omega (rad/s)")
