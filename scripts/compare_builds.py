@@ -24,6 +24,9 @@ from pysph_iad.io.snapshot import read_snapshot
 
 ROOT = Path(__file__).resolve().parents[1]
 # (namelist, {key: value} substitutions that shrink it)
+# (each at &sph preset = 'paper', the forms every checkout before the key runs: the default
+# preset's cases are compared by running this script between two checkouts that have it, with
+# --preset continuity_ve)
 CASES = {
     # the shipped block steps replaced by the global steps of the reference builds (an older
     # checkout knows neither key; pysph_iad.scenes.sedov.GLOBAL_STEPS)
@@ -47,6 +50,22 @@ def shrink(text: str, subs: dict[str, str | None]) -> str:
     return text
 
 
+def knows_preset(checkout: Path) -> bool:
+    """Whether the checkout has &sph preset (before it, every scheme ran the paper's forms)."""
+    return "PRESETS" in (checkout / "pysph_iad" / "config.py").read_text()
+
+
+def without_preset(text: str) -> str:
+    """The text for a checkout before &sph preset: its line removed; refused unless it was
+    'paper' (the forms such a checkout runs), so that both checkouts run the same method."""
+    m = re.search(r"(?m)^\s*preset\s*=\s*'(\w+)'[^\n]*\n", text)
+    if m is None:
+        return text
+    if m.group(1) != "paper":
+        raise SystemExit("the other checkout has no &sph preset: compare with preset = 'paper'")
+    return text[:m.start()] + text[m.end():]
+
+
 def run(checkout: Path, nml: Path, out: Path, steps: int) -> Path:
     cmd = [str(checkout / ".venv/bin/python"), "-m", "pysph_iad", str(nml), "--max-steps",
            str(steps), "--output", str(out), "--quiet", "--threads", "2"]
@@ -60,13 +79,19 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("other", type=Path, help="the other checkout (with its own .venv)")
     p.add_argument("--steps", type=int, default=6)
+    p.add_argument("--preset", default="paper", choices=("paper", "continuity_ve"),
+                   help="&sph preset of every case (the other checkout must know the key "
+                   "unless 'paper')")
     a = p.parse_args()
     differ = 0
     with tempfile.TemporaryDirectory() as tmp:
         for name, (file, subs) in CASES.items():
-            nml = Path(tmp) / f"{name}.nml"
-            nml.write_text(shrink((ROOT / "inputs" / file).read_text(), subs))
-            snaps = [run(c, nml, Path(tmp) / f"{name}_{i}", a.steps) for i, c in enumerate((ROOT, a.other))]
+            text = shrink((ROOT / "inputs" / file).read_text(), {**subs, "preset": f"'{a.preset}'"})
+            snaps = []
+            for i, c in enumerate((ROOT, a.other)):
+                nml = Path(tmp) / f"{name}_{i}.nml"
+                nml.write_text(text if knows_preset(c) else without_preset(text))
+                snaps.append(run(c, nml, Path(tmp) / f"{name}_{i}", a.steps))
             (s0, m0), (s1, m1) = (read_snapshot(p) for p in snaps)
             lines = []
             for key in sorted(set(s0.field_names) | set(s1.field_names)):

@@ -37,9 +37,11 @@ def test_methods_are_a_scheme_and_modifiers() -> None:
     assert accuracy.inert("sedov", "std+av+ve+bs") is None
     assert accuracy.inert("polytrope", "iad0+ve") is None
     assert accuracy.inert("thermal_wave", "iad0+cd") is not None
-    assert accuracy.overrides("sedov", "iad0+cd", 12)["sph"] == {"scheme": "iad0", "density": "continuity"}
+    assert accuracy.overrides("sedov", "iad0+cd", 12)["sph"] == {"scheme": "iad0", "preset": "paper",
+                                                                 "density": "continuity"}
     assert accuracy.overrides("sedov", "iad0+cd+dd", 12)["sph"] == {
-        "scheme": "iad0", "density": "continuity", "continuity_diffusion": 0.5}
+        "scheme": "iad0", "preset": "paper", "density": "continuity", "continuity_diffusion": 0.5}
+    assert accuracy.inert("thermal_wave", "iad0+cve") is not None    # held: the paper's forms
     assert accuracy.inert("thermal_wave", "iad0+cd+dd") is not None
 
 
