@@ -48,8 +48,8 @@ CRITERION = {"courant": 0.3, "force": 0.1}
 
 def sedov(nside: int, individual: bool, threads: int, scheme: str = "iad0",
           courant: float = CRITERION["courant"], force: float = CRITERION["force"],
-          density: str = "summation") -> dict:
-    text = sedov_text(nside, scheme).replace("  courant = 0.2", f"  courant = {courant}").replace(
+          density: str = "summation", preset: str = "paper") -> dict:
+    text = sedov_text(nside, scheme, preset=preset).replace("  courant = 0.2", f"  courant = {courant}").replace(
         "  force = 0.25", f"  force = {force}").replace(
         "  signal = 'particle'\n  individual = .false.",
         f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}")
@@ -108,6 +108,9 @@ def main() -> None:
     ap.add_argument("--no-global", action="store_true", help="the block-step run only")
     ap.add_argument("--density", choices=("summation", "continuity"), default="summation",
                     help="&sph density of our runs (continuity: the integrated rho)")
+    ap.add_argument("--preset", choices=("paper", "continuity_ve"), default="paper",
+                    help="&sph preset of our runs (default 'paper': the README's table; "
+                    "continuity_ve: the shipped namelist's default)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="measure each size this many times, ours and Phantom alternating")
     args = ap.parse_args()
@@ -118,7 +121,7 @@ def main() -> None:
     for nside in [int(s) for s in args.sizes.split(",")] * max(1, args.repeat):
         for individual in ((True,) if args.no_global else (True, False)):
             r = sedov(nside, individual, args.threads, courant=args.courant, force=args.force,
-                      density=args.density)
+                      density=args.density, preset=args.preset)
             rows.append(r)
             print(f"sedov {nside}^3 {r['mode']:10s} wall {r['wall']:7.1f} s  steps {r['steps']:5d}  "
                   f"updates {r['updates']:10d} ({r['updates'] / nside**3:6.1f} N)  L1 {r['l1']:.4f}  "
