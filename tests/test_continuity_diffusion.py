@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def diffused(kappa: float = 0.5) -> dict:
-    return {"density": "continuity", "continuity_diffusion": kappa}
+    return {"preset": "paper", "density": "continuity", "continuity_diffusion": kappa}
 
 
 @pytest.mark.parametrize("case", ["lattice3d", "clustered3d"])
