@@ -103,11 +103,14 @@ def test_a_run_from_the_preset_is_the_run_with_its_keys(tmp_path) -> None:
                     for k, v in CONTINUITY_VE.items())
     base = ("&run scene='sedov' t_end=0.02 / &sedov nside=8 / &output dt_snap=0.02 plots=.false. /"
             " &timestep individual=.false. /")
+    import h5py
     states = []
     for i, sph in enumerate(("", keys)):
         cfg = config_from_text(base + f" &sph nb=50 {sph} /")
         res = run(cfg, output_dir=tmp_path / str(i), quiet=True, max_steps=8)
         states.append(res.state)
+        with h5py.File(res.snapshots[-1], "r") as f:     # the snapshot names the method
+            assert f["HydroScheme"].attrs["Scheme"].decode() == "pysph_iad iad0_cve"
     a, b = states
     assert a.has("rho_sum")                         # the integrated density ran
     for name in ("pos", "vel", "u", "rho", "h"):
