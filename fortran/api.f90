@@ -319,7 +319,7 @@ end subroutine eos
 
 subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nl, nlist, boxsize, &
                   periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, alphas, beta_scaled, radial, &
-                  vmode, xv, amin, amax, vsig, nact, act, drhodt)
+                  vmode, xv, amin, amax, vsig, nact, act, drhodt, kappa, rho_sum, qd, rate)
   ! vsig: the largest pair signal velocity per particle; act(1:nact): the particles evaluated
   ! (the others keep their rates: block steps); drhodt: drho/dt of each (block-step prediction).
   ! alphas: per-particle factor of alpha (the &viscosity switch's alpha with alpha = 1, or
@@ -328,7 +328,9 @@ subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, n
   ! vmode = 0: standard volumes (xv, amin, amax unused); 1: generalised volume elements with
   ! the estimator X = xv per particle, rho the generalised density m k/X, Omega from k, and the
   ! pressure-term pair weights blended by the Atwood number between amin and amax
-  ! (sph_forces_ve).
+  ! (sph_forces_ve). kappa > 0 (vmode = 1 only): the continuity density's ell diffusion in
+  ! the same pass, rate = its d ln rho/dt from ell = ln(rho/rho_sum) and qd = P/rho (the
+  ! separate continuity_diffusion's, pair for pair); kappa = 0: rho_sum, qd, rate unused.
   use sph_forces, only: hydro_forces
   use sph_forces_ve, only: hydro_forces_ve
   implicit none
@@ -340,11 +342,13 @@ subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, n
   real(8), intent(in) :: cij(6, n), boxsize(3), tab(4, ntab), alpha, beta
   real(8), intent(inout) :: acc(3, n), dudt(n), mumax(n), vsig(n), drhodt(n)
   real(8), intent(in) :: alphas(n)
-  real(8), intent(in) :: xv(n), amin, amax
+  real(8), intent(in) :: xv(n), amin, amax, kappa, rho_sum(n), qd(n)
+  real(8), intent(inout) :: rate(n)
   if (vmode == 1) then
     call hydro_forces_ve(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                          boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
-                         alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt)
+                         alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt, &
+                         kappa, rho_sum, qd, rate)
   else
     call hydro_forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                       boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &

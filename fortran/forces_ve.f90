@@ -37,10 +37,14 @@ contains
   !> sph_forces' hydro_forces with generalised volumes: the same arguments but for the last
   !> three (X per particle, the Atwood bounds of the pair weights); the viscosity term with
   !> the switch's per-particle alpha and the radial option, the pair signal velocity, drho/dt
-  !> and the active list exactly as sph_forces'.
+  !> and the active list exactly as sph_forces'. kappa > 0 (the continuity density's ell
+  !> diffusion, sph_density's continuity_diffusion, fused into this pass over the pairs): rate
+  !> of the active particles gets that routine's d ln rho/dt, from ell = ln(rho/rho_sum) and
+  !> qd = P/rho, summed over the same pairs in the same order (kappa = 0: rate untouched).
   subroutine hydro_forces_ve(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                              boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
-                             alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt)
+                             alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt, &
+                             kappa, rho_sum, qd, rate)
     integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), beta_scaled, radial, nact
     integer, intent(in) :: act(nact)
     integer(8), intent(in) :: noff(n + 1)
@@ -50,8 +54,9 @@ contains
     real(dp), intent(in) :: cij(6, n), boxsize(3), tab(4, ntab), alpha, beta
     ! written for the active particles act(1:nact) only, as in sph_forces
     real(dp), intent(inout) :: acc(3, n), dudt(n), mumax(n), vsig(n), drhodt(n)
-    real(dp), intent(in) :: alphas(n), xv(n), amin, amax
-    real(dp), allocatable :: prho2(:), hinv(:), hnorm(:)
+    real(dp), intent(in) :: alphas(n), xv(n), amin, amax, kappa, rho_sum(n), qd(n)
+    real(dp), intent(inout) :: rate(n)
+    real(dp), allocatable :: prho2(:), hinv(:), hnorm(:), ell(:)
     integer :: a, b
     integer(8) :: k
     real(dp) :: xa(3), vxa(3), ha, hainv, pa, dx(3), dv(3), r2, r
@@ -59,25 +64,31 @@ contains
     real(dp) :: hda, fpa, fpb, aab, bab, vsa, wab, dra
     integer :: ia
     real(dp) :: ma, mainv, xainv, rhoa, at, sig, rw, ramp
-    logical :: std
+    real(dp) :: wa, wb, dw, sd, ella, qa
+    logical :: std, diffuse
 
     std = (scheme == SCHEME_STD)
+    diffuse = (kappa > 0.0_dp)
     ramp = 0.0_dp
     if (amax > amin) ramp = 1.0_dp/(amax - amin)
-    allocate (prho2(n), hinv(n), hnorm(n))
+    allocate (prho2(n), hinv(n), hnorm(n), ell(merge(n, 1, diffuse)))
+    if (.not. diffuse) ell = 0.0_dp
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm, &
-    !$omp        xv, amin, amax, ramp, alphas, beta_scaled, radial, vsig, nact, act, drhodt) &
+    !$omp        xv, amin, amax, ramp, alphas, beta_scaled, radial, vsig, nact, act, drhodt, &
+    !$omp        diffuse, kappa, rho_sum, ell, qd, rate) &
     !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
     !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb, &
-    !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra)
+    !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra, &
+    !$omp         wa, wb, dw, sd, ella, qa)
     !$omp do schedule(static)
     do a = 1, n
       prho2(a) = pres(a)/(omega(a)*rho(a)*rho(a))
       ! per-particle factors, so the pair loop has no division or power
       hinv(a) = 1.0_dp/h(a)
       hnorm(a) = hinv(a)**ndim
+      if (diffuse) ell(a) = log(rho(a)/rho_sum(a))
     end do
     !$omp end do
     !$omp do schedule(dynamic, 64)
@@ -99,6 +110,13 @@ contains
       mainv = 1.0_dp/ma
       xainv = 1.0_dp/xv(a)
       rhoa = rho(a)
+      sd = 0.0_dp
+      ella = 0.0_dp
+      qa = 0.0_dp
+      if (diffuse) then
+        ella = ell(a)
+        qa = qd(a)
+      end if
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
         call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
@@ -140,7 +158,14 @@ contains
         dra = dra + xv(b)*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3))
         dua = dua + fpa*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3)) &
               + 0.5_dp*mass(b)*piab*(dv(1)*gbar(1) + dv(2)*gbar(2) + dv(3)*gbar(3))
+        if (diffuse) then   ! sph_density's continuity_diffusion pair term, as written there
+          call kernel_lookup(min(r*hainv, 2.0_dp), ntab, tab, wa, dw)
+          call kernel_lookup(min(r*hinv(b), 2.0_dp), ntab, tab, wb, dw)
+          sd = sd + (mass(b)*qa*qd(b)*cs(a)*cs(b)*(wa*hda + wb*hnorm(b))*(ell(b) - ella)) &
+               /((qa + qd(b))*(rhoa + rho(b))*(cs(a) + cs(b))*(ha + h(b)))
+        end if
       end do
+      if (diffuse) rate(a) = 8.0_dp*kappa*sd/qa
       acc(:, a) = acca
       dudt(a) = dua
       mumax(a) = mum
@@ -150,7 +175,7 @@ contains
     end do
     !$omp end do
     !$omp end parallel
-    deallocate (prho2, hinv, hnorm)
+    deallocate (prho2, hinv, hnorm, ell)
   end subroutine hydro_forces_ve
 
 end module sph_forces_ve

@@ -57,6 +57,38 @@ def test_diffusion_conserves_and_keeps_the_adiabat(case) -> None:
     assert np.array_equal(state.acc, ref.acc)               # no force of its own
 
 
+@pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
+def test_the_force_pass_sums_the_diffusion_of_the_separate_routine(preset) -> None:
+    """The hydro term sums the ell diffusion inside the force pass (0.83x the time of the two
+    passes, Sedov 32^3); ``fortran/density.f90`` continuity_diffusion is the same sum alone:
+    the two rates are equal bit for bit, with standard and with generalised volumes (the
+    default preset's, X-weighted IAD tensor), and the forces are those of the pass without it."""
+    from pysph_iad import _core
+    state = clustered_state(2000, seed=5)
+    sph = {"preset": preset, "density": "continuity", "continuity_diffusion": 0.5,
+           "continuity_relaxation": 0.0}
+    s = solver(3, "iad0", periodic=False, nb=60, sph=sph, viscosity={"alpha": 0.0, "beta": 0.0})
+    plain = solver(3, "iad0", periodic=False, nb=60, sph={**sph, "continuity_diffusion": 0.0},
+                   viscosity={"alpha": 0.0, "beta": 0.0})
+    integrated(state, s)                     # a state with ell spread by the integration
+    assert np.std(np.log(state.rho / state.rho_sum)) > 0.01
+    assert (s.volume is not None) == (preset == "continuity_ve")
+    ref = state.copy()
+    s.compute(state, predicted=True)
+    plain.compute(ref, predicted=True)
+    geo, d = s.geometry, s.domain
+    q = state.pressure / state.rho
+    rate = np.zeros(state.n)
+    _core.continuity_diffusion(d.ndim, state.pos.T, state.mass, state.rho, state.rho_sum,
+                               state.h, q, state.cs, s.search.noff, s.search.nnb, s.search.nlist,
+                               d.boxsize, d.periodic, geo.kernel.table, 0.5, geo.active(state.n),
+                               rate)
+    assert np.abs(rate).max() > 0
+    np.testing.assert_array_equal(state.drhodt, ref.drhodt + state.rho * rate)
+    np.testing.assert_array_equal(state.dudt, ref.dudt + q * rate)
+    np.testing.assert_array_equal(state.acc, ref.acc)
+
+
 def _decay(kappa: float, pattern: str) -> tuple[float, float, float]:
     """A lattice at rest with ell set to +-5% at random ('noise') or 5% sin(2 pi x)
     ('smooth', the box's wavelength: ~7 h) over two sound-crossing times of h: (std of ell

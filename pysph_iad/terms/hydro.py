@@ -74,6 +74,7 @@ class Hydro(Term):
             raise ValueError(f"unknown viscosity direction {self.direction!r}")
         self.mumax = np.zeros(0)
         self._ones = np.zeros(0)
+        self._unused = np.zeros(0)     # the force pass's diffusion arrays when it is off
         self._alpha_dt = np.zeros(0)
         self.vsig = np.zeros(0)
         self.drhodt = np.zeros(0)
@@ -109,6 +110,7 @@ class Hydro(Term):
     def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
         if self.mumax.shape != (state.n,):
             self.mumax = np.zeros(state.n)
+            self._unused = np.zeros(state.n)
             self.vsig = np.zeros(state.n)
             self.drhodt = np.zeros(state.n)
         drhodt = state.drhodt if state.has("drhodt") else self.drhodt
@@ -127,16 +129,26 @@ class Hydro(Term):
         else:
             vmode, xv = 1, geo.xv
             amin, amax = geo.volume.atwood_bounds
+        # the ell diffusion (continuity density) in the same pass over the pairs
+        diffuse = geo.continuity and self.diffusion > 0.0
+        if diffuse:
+            q = state.pressure / state.rho
+            rho_sum, rate = state.rho_sum, np.zeros(state.n)
+        else:                                   # unused (kappa = 0): never read or written
+            if self._unused.shape != (state.n,):
+                self._unused = np.zeros(state.n)
+            q = rho_sum = rate = self._unused
         _core.forces(d.ndim, state.pos.T, state.vel_pred.T, state.mass, state.rho, state.h,
                      state.omega, state.pressure, state.cs, geo.cij, s.noff, s.nnb, s.nlist,
                      d.boxsize, d.periodic, geo.kernel.table, geo.scheme_id, alpha,
                      self.beta, state.acc.T, state.dudt, self.mumax, alphas,
                      int(self.switched and self.beta_scaling), int(self.direction == "radial"),
-                     vmode, xv, amin, amax, self.vsig, geo.active(state.n), drhodt)
+                     vmode, xv, amin, amax, self.vsig, geo.active(state.n), drhodt,
+                     self.diffusion if diffuse else 0.0, rho_sum, q, rate)
         if geo.continuity and (self.diffusion > 0.0 or self.relaxation > 0.0):
             extra = np.zeros(state.n)
-            if self.diffusion > 0.0:
-                self._ell_diffusion(state, geo, extra)
+            if diffuse:
+                self._add_diffusion(state, geo, q, rate, extra)
             if self.relaxation > 0.0:
                 # d ln rho/dt -= ell c/(K h), u untouched: E_int is unchanged, the entropy moves
                 a = geo.active(state.n) - 1
@@ -145,18 +157,13 @@ class Hydro(Term):
             drhodt += extra
             geo.extra_drhodt = extra
 
-    def _ell_diffusion(self, state: ParticleState, geo: Geometry, drhodt: np.ndarray) -> None:
+    def _add_diffusion(self, state: ParticleState, geo: Geometry, q: np.ndarray,
+                       rate: np.ndarray, drhodt: np.ndarray) -> None:
         """Continuity density: drho/dt += rho rate and du/dt += (P/rho) rate, rate the
-        diffusion of ell = ln(rho/rho_sum) (``fortran/density.f90`` continuity_diffusion:
-        sum m (P/rho) rate = 0, so the energy and every particle's entropy are kept)."""
-        s, d = geo.search, geo.domain
-        act = geo.active(state.n)
-        q = state.pressure / state.rho
-        rate = np.zeros(state.n)
-        _core.continuity_diffusion(d.ndim, state.pos.T, state.mass, state.rho, state.rho_sum,
-                                   state.h, q, state.cs, s.noff, s.nnb, s.nlist, d.boxsize,
-                                   d.periodic, geo.kernel.table, self.diffusion, act, rate)
-        a = act - 1
+        diffusion of ell = ln(rho/rho_sum) that the force pass summed (``fortran/density.f90``
+        continuity_diffusion is the same sum alone: sum m (P/rho) rate = 0, so the energy and
+        every particle's entropy are kept)."""
+        a = geo.active(state.n) - 1
         drhodt[a] += state.rho[a] * rate[a]
         state.dudt[a] += q[a] * rate[a]
 
