@@ -22,7 +22,7 @@ force along r_ab (heating >= 0 per pair and particle).
 
 With continuity density and ``&sph continuity_diffusion = kappa > 0`` the integrated rho's
 particle-scale drift from the kernel sum, ell = ln(rho/rho_sum), is diffused: d ln rho/dt and
-du/dt gain rate and (P/rho) rate (``_ell_diffusion``), whose energy sum m (P/rho) rate is zero
+du/dt gain rate and (P/rho) rate (summed in the force pass, ``_add_diffusion``), whose energy sum m (P/rho) rate is zero
 pair by pair, so the energy is conserved and u stays on its adiabat.
 """
 from __future__ import annotations
