@@ -50,6 +50,10 @@ def test_front_keeps_the_runs_nothing_beats_on_both_axes() -> None:
             {"method": "c", "error": 0.05, "wall_s": 3.0}, {"method": "d", "error": 0.05, "wall_s": 4.0},
             {"method": "e", "error": math.nan, "wall_s": 0.5}]
     assert [r["method"] for r in accuracy.front(rows)] == ["a", "c"]
+    # by CPU time (runs made under different loads): another order, another front
+    for r, cpu in zip(rows, (3.0, 0.5, 1.0, 4.0, 0.1)):
+        r["cpu_s"] = cpu
+    assert [r["method"] for r in accuracy.front(rows, "cpu_s")] == ["b", "c"]
 
 
 def test_quick_study_writes_a_chart_per_scene_and_reuses_its_runs(tmp_path: Path) -> None:

@@ -210,10 +210,11 @@ def run_point(scene: str, method: str, size: int, outdir: Path, threads: int | N
     return Point(scene, method, int(size), row)
 
 
-def front(rows: list[dict]) -> list[dict]:
-    """The runs no other run beats on both error and wall time, by wall time."""
-    ok = [r for r in rows if math.isfinite(r["error"]) and math.isfinite(r["wall_s"])]
-    ok.sort(key=lambda r: (r["wall_s"], r["error"]))
+def front(rows: list[dict], cost: str = "wall_s") -> list[dict]:
+    """The runs no other run beats on both error and ``cost`` (``wall_s`` or ``cpu_s``: the
+    CPU time compares runs made under different loads), by that cost."""
+    ok = [r for r in rows if math.isfinite(r["error"]) and math.isfinite(r.get(cost, math.nan))]
+    ok.sort(key=lambda r: (r[cost], r["error"]))
     out, best = [], math.inf
     for r in ok:
         if r["error"] < best:
@@ -281,15 +282,17 @@ def markdown(rows: list[dict], notes: list[str]) -> str:
     for scene in dict.fromkeys(r["scene"] for r in rows):
         rs = [r for r in rows if r["scene"] == scene]
         lines += [f"## {scene} ({ERROR_LABEL[scene]})", "",
-                  f"| method | {SIZE_LABEL[scene]} | N | error | wall [s] | steps | CPU share | load |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  f"| method | {SIZE_LABEL[scene]} | N | error | wall [s] | CPU [s] | steps | CPU share | load |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in rs:
             lines.append(f"| {r['method']} | {r['size']} | {r['n']} | {r['error']:.4g} | "
-                         f"{r['wall_s']:.1f} | {r['steps']} | {r['cpu_share']:.2f} | "
+                         f"{r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['steps']} | {r['cpu_share']:.2f} | "
                          f"{r['load_before']:.1f}-{r['load_after']:.1f} |")
-        lines += ["", "Front (no other run both faster and more accurate), by cost: " +
-                  "; ".join(f"{r['method']} {SIZE_LABEL[scene]} {r['size']} "
-                            f"({r['error']:.3g} in {r['wall_s']:.1f} s)" for r in front(rs)), ""]
+        for cost, name in (("cpu_s", "CPU time (comparable across loads)"), ("wall_s", "wall time")):
+            lines += ["", f"Front (no other run both cheaper and more accurate), by {name}: " +
+                      "; ".join(f"{r['method']} {SIZE_LABEL[scene]} {r['size']} "
+                                f"({r['error']:.3g} in {r[cost]:.1f} s)" for r in front(rs, cost))]
+        lines += [""]
     if notes:
         lines += ["## Skipped", ""] + [f"- {n}" for n in notes] + [""]
     return "\n".join(lines)
