@@ -34,6 +34,8 @@ contains
 
   ! the pair geometry (sph_gradient's pair_geometry), compiled into this module
   include 'gradient.f90'
+  ! the ell diffusion's pair term (sph_ell_pair), shared with sph_forces_ve
+  include 'ell_pair.f90'
 
   !> rho_sum(hh) and its h-derivative over the gathered candidates (d2 holds their distances,
   !> not squared: the square root is taken once per gather); cnt = number within 2 hh.
@@ -273,12 +275,12 @@ contains
     real(dp), allocatable :: ell(:), hinv(:), hnorm(:)
     integer :: a, b, ia
     integer(8) :: k
-    real(dp) :: dx(3), r2, r, wa, wb, dw, ella, s, qa, ca, xa(3)
+    real(dp) :: dx(3), r2, r, ella, s, qa, ca, xa(3)
     allocate (ell(n), hinv(n), hnorm(n))
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, mass, rho, rho_sum, h, q, cs, noff, nnb, nlist, boxsize, periodic, &
     !$omp        ntab, tab, kappa, nact, act, rate, ell, hinv, hnorm) &
-    !$omp private(a, b, ia, k, dx, r2, r, wa, wb, dw, ella, s, qa, ca, xa)
+    !$omp private(a, b, ia, k, dx, r2, r, ella, s, qa, ca, xa)
     !$omp do schedule(static)
     do a = 1, n
       ell(a) = log(rho(a)/rho_sum(a))
@@ -297,15 +299,10 @@ contains
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
         call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
-        call kernel_lookup(min(r*hinv(a), 2.0_dp), ntab, tab, wa, dw)
-        call kernel_lookup(min(r*hinv(b), 2.0_dp), ntab, tab, wb, dw)
-        ! harmonic means of q and c: a pair of very different gases (a blast's hot bubble and
-        ! the cold gas at its edge) exchanges at the smaller one's rate, not the hot one's;
-        ! the factors 1/2 of the means of W, rho and h cancel to the one 2 here
-        s = s + (mass(b)*qa*q(b)*ca*cs(b)*(wa*hnorm(a) + wb*hnorm(b))*(ell(b) - ella)) &
-            /((qa + q(b))*(rho(a) + rho(b))*(ca + cs(b))*(h(a) + h(b)))
+        s = s + pair_ell_diffusion(r, hinv(a), hnorm(a), hinv(b), hnorm(b), mass(b), qa, q(b), &
+                                   ca, cs(b), ell(b) - ella, rho(a), rho(b), h(a), h(b), ntab, tab)
       end do
-      rate(a) = 8.0_dp*kappa*s/qa
+      rate(a) = ell_diffusion_rate(kappa, s, qa)
     end do
     !$omp end do
     !$omp end parallel

@@ -33,6 +33,8 @@ contains
 
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
   include 'gradient.f90'
+  ! the continuity density's ell diffusion pair term (sph_ell_pair), shared with sph_density
+  include 'ell_pair.f90'
 
   !> sph_forces' hydro_forces with generalised volumes: the same arguments but for the last
   !> three (X per particle, the Atwood bounds of the pair weights); the viscosity term with
@@ -64,7 +66,7 @@ contains
     real(dp) :: hda, fpa, fpb, aab, bab, vsa, wab, dra
     integer :: ia
     real(dp) :: ma, mainv, xainv, rhoa, at, sig, rw, ramp
-    real(dp) :: wa, wb, dw, sd, ella, qa
+    real(dp) :: sd, ella, qa
     logical :: std, diffuse
 
     std = (scheme == SCHEME_STD)
@@ -81,7 +83,7 @@ contains
     !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
     !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb, &
     !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra, &
-    !$omp         wa, wb, dw, sd, ella, qa)
+    !$omp         sd, ella, qa)
     !$omp do schedule(static)
     do a = 1, n
       prho2(a) = pres(a)/(omega(a)*rho(a)*rho(a))
@@ -158,14 +160,11 @@ contains
         dra = dra + xv(b)*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3))
         dua = dua + fpa*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3)) &
               + 0.5_dp*mass(b)*piab*(dv(1)*gbar(1) + dv(2)*gbar(2) + dv(3)*gbar(3))
-        if (diffuse) then   ! sph_density's continuity_diffusion pair term, as written there
-          call kernel_lookup(min(r*hainv, 2.0_dp), ntab, tab, wa, dw)
-          call kernel_lookup(min(r*hinv(b), 2.0_dp), ntab, tab, wb, dw)
-          sd = sd + (mass(b)*qa*qd(b)*cs(a)*cs(b)*(wa*hda + wb*hnorm(b))*(ell(b) - ella)) &
-               /((qa + qd(b))*(rhoa + rho(b))*(cs(a) + cs(b))*(ha + h(b)))
-        end if
+        if (diffuse) sd = sd + pair_ell_diffusion(r, hainv, hda, hinv(b), hnorm(b), mass(b), qa, &
+                                                  qd(b), cs(a), cs(b), ell(b) - ella, rhoa, &
+                                                  rho(b), ha, h(b), ntab, tab)
       end do
-      if (diffuse) rate(a) = 8.0_dp*kappa*sd/qa
+      if (diffuse) rate(a) = ell_diffusion_rate(kappa, sd, qa)
       acc(:, a) = acca
       dudt(a) = dua
       mumax(a) = mum
