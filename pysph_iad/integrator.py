@@ -36,15 +36,15 @@ def density_step_problem(state: ParticleState, dt: float | np.ndarray,
                          which: np.ndarray | None = None) -> str:
     """Why the integrated density cannot take this step ('' if it can): particles (``which``,
     default all) with dt |d ln rho/dt| above MAX_DLNRHO."""
-    idx = np.arange(state.n) if which is None else which
-    x = np.abs(dt * state.drhodt[idx] / state.rho[idx])
-    bad = ~(x <= MAX_DLNRHO)          # NaN counts as bad
-    if not bad.any():
+    sel = slice(None) if which is None else which
+    x = np.abs(dt * state.drhodt[sel] / state.rho[sel])
+    if np.all(x <= MAX_DLNRHO):       # NaN counts as bad
         return ""
-    i = int(np.flatnonzero(bad)[np.argmax(np.where(np.isfinite(x[bad]), x[bad], np.inf))])
+    bad = ~(x <= MAX_DLNRHO)
+    i = int(np.argmax(np.where(bad, np.nan_to_num(x, nan=np.inf), -1.0)))
+    pid = state.ids[sel][i]
     return (f"{int(bad.sum())} particles would change their integrated density by more than "
-            f"e^{MAX_DLNRHO:g} in one step (worst: id {int(state.ids[idx[i]])}, dt |d ln rho/dt| "
-            f"= {x[i]:.3g})")
+            f"e^{MAX_DLNRHO:g} in one step (worst: id {int(pid)}, dt |d ln rho/dt| = {x[i]:.3g})")
 
 
 def kdk_step(state: ParticleState, step: Step, dt: float) -> tuple[ParticleState, ForceReport]:

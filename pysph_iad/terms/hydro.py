@@ -110,7 +110,6 @@ class Hydro(Term):
     def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
         if self.mumax.shape != (state.n,):
             self.mumax = np.zeros(state.n)
-            self._unused = np.zeros(state.n)
             self.vsig = np.zeros(state.n)
             self.drhodt = np.zeros(state.n)
         drhodt = state.drhodt if state.has("drhodt") else self.drhodt
