@@ -27,7 +27,8 @@ from pysph_iad.step import ForceReport, Step
 #: the largest dt |d ln rho/dt| a step may take with the integrated density (&sph density =
 #: 'continuity'): ln rho is integrated exactly (rho stays positive, and u with it, so the
 #: negative-u check cannot see a step that is far too long), so the rate times the step is
-#: what says so. Sound steps take at most 0.11 (Sedov 16^3 at courant 0.2) and 0.07 (Noh 2D):
+#: what says so. Sound steps take at most 0.11 (Sedov 16^3) and 0.07 (Noh 2D) on the shipped
+#: criteria at global steps (scripts/step_census.py dlnrho):
 #: a Courant-limited step moves rho by about C; a hundredfold step moved it by e^57.
 MAX_DLNRHO = 0.5
 

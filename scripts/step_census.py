@@ -1,0 +1,92 @@
+"""What sets the time step, and how far a step moves the integrated density (the README's
+figures on the default preset's Sedov cost and on the step guard come from it).
+
+    # per particle, which criterion (Courant, force, energy) sets its step, in one evaluation of
+    # a snapshot: how many particles lie within 2x of the smallest step, which criterion sets
+    # theirs, and where they are (median radius from the origin, median u)
+    .venv/bin/python scripts/step_census.py criteria SNAPSHOT [SNAPSHOT ...]
+    # a run of NAMELIST (``--set group.key=value`` overrides, from &sph preset = 'paper' unless
+    # set): the largest dt |d ln rho/dt| any particle takes in a step (the integrator's guard,
+    # pysph_iad.integrator.MAX_DLNRHO, refuses a step above it)
+    .venv/bin/python scripts/step_census.py dlnrho NAMELIST [--set group.key=value ...]
+
+Both on global steps: ``criteria`` evaluates the snapshot's namelist with ``individual =
+.false.``; ``dlnrho`` wraps the global kick-drift-kick (set ``timestep.individual=false`` for a
+namelist with block steps).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from star_entropy import _config  # noqa: E402  (the --set parsing, from preset 'paper')
+
+
+def criteria(snapshots: list[str]) -> None:
+    from pysph_iad.io.snapshot import read_snapshot
+    from pysph_iad.loader import config_from_text
+    from pysph_iad.step import Step
+    for snap in snapshots:
+        st, meta = read_snapshot(snap)
+        cfg = config_from_text(meta.namelist_text.replace("individual = .true.",
+                                                          "individual = .false."))
+        step = Step.from_config(cfg)
+        step.compute(st)
+        hy = step.term("hydro")
+        h = step.search.timestep_h(st)
+        limits = np.vstack([hy.courant * h / np.maximum(hy.vsig, 1e-300),
+                            hy.force * np.sqrt(h / np.maximum(np.linalg.norm(st.acc, axis=1), 1e-300)),
+                            hy.energy * st.u / np.maximum(np.abs(st.dudt), 1e-300)])
+        dt = limits.min(axis=0)
+        near = dt < 2.0 * dt.min()
+        which = np.bincount(np.argmin(limits, axis=0)[near], minlength=3)
+        r = np.linalg.norm(st.pos, axis=1)
+        print(f"{snap} ({cfg.sph.method_label}, t = {st.time:.4g}): smallest step {dt.min():.3g}; "
+              f"{int(near.sum())} particles within 2x of it, set by Courant {which[0]}, force "
+              f"{which[1]}, energy {which[2]}; their median r {np.median(r[near]):.3f}, median u "
+              f"{np.median(st.u[near]):.3g}")
+
+
+def dlnrho(namelist: str, sets: list[str]) -> None:
+    import pysph_iad.driver as driver
+    import pysph_iad.integrator as integrator
+    cfg = _config(namelist, [*sets, "output.plots=false"])
+    worst = {"x": 0.0, "steps": 0}
+    real = integrator.kdk_step
+
+    def kdk(state, step, dt):
+        new, rep = real(state, step, dt)
+        for s in (state, new):
+            if s.has("drhodt"):
+                worst["x"] = max(worst["x"], float(np.max(np.abs(dt * s.drhodt / s.rho))))
+        worst["steps"] += 1
+        return new, rep
+
+    driver.kdk_step = kdk
+    driver.run(cfg, output_dir=Path(tempfile.mkdtemp(prefix="step_census_")), quiet=True)
+    print(f"{namelist} ({cfg.sph.method_label}, {' '.join(sets)}): largest dt |d ln rho/dt| "
+          f"{worst['x']:.3g} over {worst['steps']} steps (the guard: {integrator.MAX_DLNRHO})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="what", required=True)
+    c = sub.add_parser("criteria")
+    c.add_argument("snapshots", nargs="+")
+    d = sub.add_parser("dlnrho")
+    d.add_argument("namelist")
+    d.add_argument("--set", action="append", default=[], dest="sets")
+    a = ap.parse_args()
+    if a.what == "criteria":
+        criteria(a.snapshots)
+    else:
+        dlnrho(a.namelist, a.sets)
+
+
+if __name__ == "__main__":
+    main()
