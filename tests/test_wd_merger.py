@@ -194,6 +194,11 @@ def test_the_star_file_name_takes_the_scheme_and_the_particle_number(tmp_path) -
     cfg = merger_config(tmp_path / "s_{scheme}_{particles}.hdf5", sph={"scheme": "std"})
     assert star_file(cfg) == str(tmp_path / f"s_std_{N}.hdf5")
     assert shipped_namelist("wd_merger.nml").read_text().count("{scheme}_{particles}") == 1
+    # one scheme with two methods (the shipped paper's iad0, the default preset's) gets two
+    # files: a star relaxed with one is not read by a run of the other
+    names = {star_file(merger_config(tmp_path / "s_{scheme}_{particles}.hdf5",
+                                     sph={"preset": p})) for p in ("paper", "continuity_ve")}
+    assert names == {str(tmp_path / f"s_iad0_{N}.hdf5"), str(tmp_path / f"s_iad0_cve_{N}.hdf5")}
 
 
 def test_the_memory_precheck_counts_both_stars() -> None:
