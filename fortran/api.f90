@@ -146,7 +146,9 @@ end subroutine update_hmax
 subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, node_lo, node_hi, &
                    node_start, node_end, node_child, boxsize, periodic, ntab, tab, eta, &
                    htol, hmax, use_list, noff, nnb, nl, nlist, slack, nfail, hratio_max, nmin, &
-                   nfloor, floored, nact, act)
+                   nfloor, floored, nact, act, nmax, nceil, use_w2, w2, rho2)
+  ! nmax: the neighbour-count ceiling (0: none); nceil: how many particles it lowered
+  ! (floored(a) = 2 for those); use_w2 /= 0: rho2 = sum_b w2_b W(r_ab, h_a) at the solved h;
   ! nmin: the neighbour-count floor (particles within 2 h, itself included; 0: none);
   ! nfloor: how many particles it raised, floored(a) = 1 for those; act(1:nact): the
   ! particles solved for (block steps)
@@ -164,10 +166,15 @@ subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, no
   integer, intent(out) :: nfail, nfloor
   integer, intent(inout) :: floored(n)
   real(8), intent(out) :: hratio_max
+  integer, intent(in) :: nmax, use_w2
+  integer, intent(out) :: nceil
+  real(8), intent(in) :: w2(n)
+  real(8), intent(inout) :: rho2(n)
   call density_h(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo(:, 1:nnode), &
                  node_hi(:, 1:nnode), node_start(1:nnode), node_end(1:nnode), &
                  node_child(:, 1:nnode), boxsize, periodic, ntab, tab, eta, htol, hmax, &
-                 use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, nmin, nfloor, floored, nact, act)
+                 use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, nmin, nfloor, floored, nact, act, &
+                 nmax, nceil, use_w2, w2, rho2)
 end subroutine density
 
 subroutine density_at_h(n, ndim, pos, mass, h, noff, nnb, nl, nlist, boxsize, periodic, ntab, tab, &
@@ -226,7 +233,7 @@ end subroutine neighbour_lists
 
 subroutine block_drift(n, ndim, tick, tick_next, t_start, length, ticks, box_lo, box_size, periodic, &
                        tick0, tick1, pos, vel, acc, u, dudt, rho, drhodt, h, cij, vel_pred, u_pred, &
-                       active)
+                       active, continuity, rho_half, rho_rate)
   ! Block steps: one substep's opening kicks, drift, drift of rho/h/c_ij and prediction of
   ! v and u, over every particle (sph_blocks)
   use sph_blocks, only: drift => block_drift
@@ -238,23 +245,40 @@ subroutine block_drift(n, ndim, tick, tick_next, t_start, length, ticks, box_lo,
   real(8), intent(inout) :: pos(3, n), vel(3, n), u(n), rho(n), h(n), cij(6, n)
   real(8), intent(inout) :: vel_pred(3, n), u_pred(n)
   integer(1), intent(inout) :: active(n)
+  integer, intent(in) :: continuity
+  real(8), intent(inout) :: rho_half(n), rho_rate(n)
   call drift(n, ndim, tick, tick_next, t_start, length, ticks, box_lo, box_size, periodic, tick0, &
-             tick1, pos, vel, acc, u, dudt, rho, drhodt, h, cij, vel_pred, u_pred, active)
+             tick1, pos, vel, acc, u, dudt, rho, drhodt, h, cij, vel_pred, u_pred, active, &
+             continuity, rho_half, rho_rate)
 end subroutine block_drift
 
-subroutine list_limiter(n, noff, nnb, nl, nlist, nact, act, lim, level, dlevel, nb_min, need)
-  ! Block steps: over the active particles' lists, the smallest neighbour limit (gather) and
-  ! the largest active neighbour level less dlevel (scatter); see sph_neighbours.
-  use sph_neighbours, only: list_limiter_ => list_limiter
+subroutine list_gather_limit(n, noff, nnb, nl, nlist, nact, act, active, dt_part, dt_limit, &
+                             drhodt, rho, dlnrho, factor, cap)
+  ! Block steps: over the active particles' lists, the smallest neighbour limit times the
+  ! limiter's factor (1 for a pair with a strict member); see sph_neighbours.
+  use sph_neighbours, only: gather => list_gather_limit
+  implicit none
+  integer, intent(in) :: n, nl, nact, act(nact)
+  integer(8), intent(in) :: noff(n + 1)
+  integer, intent(in) :: nnb(n), nlist(nl)
+  integer(1), intent(in) :: active(n)
+  real(8), intent(in) :: dt_part(n), dt_limit(n), drhodt(n), rho(n), dlnrho, factor
+  real(8), intent(inout) :: cap(n)
+  call gather(n, noff, nnb, nl, nlist, nact, act, active, dt_part, dt_limit, drhodt, rho, dlnrho, &
+              factor, cap)
+end subroutine list_gather_limit
+
+subroutine list_scatter_level(n, noff, nnb, nl, nlist, nact, act, level, dlevel, need)
+  ! Block steps: the largest active neighbour level less dlevel, per particle (-1: in no
+  ! active list); see sph_neighbours.
+  use sph_neighbours, only: scatter => list_scatter_level
   implicit none
   integer, intent(in) :: n, nl, nact, act(nact), dlevel
   integer(8), intent(in) :: noff(n + 1)
   integer, intent(in) :: nnb(n), nlist(nl), level(n)
-  real(8), intent(in) :: lim(n)
-  real(8), intent(inout) :: nb_min(n)
   integer, intent(inout) :: need(n)
-  call list_limiter_(n, noff, nnb, nl, nlist, nact, act, lim, level, dlevel, nb_min, need)
-end subroutine list_limiter
+  call scatter(n, noff, nnb, nl, nlist, nact, act, level, dlevel, need)
+end subroutine list_scatter_level
 
 subroutine filter_lists(n, pos, h, boxsize, periodic, noff, nnb, nl, nlist)
   ! Shrink superset lists (built with slack > 1) to the exact symmetric neighbours of the
@@ -449,3 +473,15 @@ subroutine av_switch(n, ndim, pos, vel, acc, mass, rho, h, cs, cij, noff, nnb, n
                          boxsize, periodic, ntab, tab, scheme, alpha_max, decay, divv, ddivvdt, &
                          alpha_loc, rate)
 end subroutine av_switch
+
+subroutine state_sums(n, mass, pos, vel, vel_pred, u, u_pred, phi, open, sums)
+  ! E_kin, E_int, E_pot, momentum, angular momentum, sum m x, sum m of a state, open(a) /= 0
+  ! counting a particle with its predicted v and u (block steps); serial (sph_sums)
+  use sph_sums, only: sums_ => state_sums
+  implicit none
+  integer, intent(in) :: n
+  real(8), intent(in) :: mass(n), pos(3, n), vel(3, n), vel_pred(3, n), u(n), u_pred(n), phi(n)
+  integer(1), intent(in) :: open(n)
+  real(8), intent(inout) :: sums(13)
+  call sums_(n, mass, pos, vel, vel_pred, u, u_pred, phi, open, sums)
+end subroutine state_sums

@@ -72,8 +72,16 @@ contains
   subroutine density_h(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo, node_hi, &
                        node_start, node_end, node_child, boxsize, periodic, ntab, tab, &
                        eta, htol, hmax, use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, &
-                       nmin, nfloor, floored_flag, nact, act)
+                       nmin, nfloor, floored_flag, nact, act, nmax, nceil, use_w2, w2, rho2)
     integer, intent(in) :: n, ndim, nnode, ntab, use_list, nl, nmin
+    ! the neighbour-count ceiling (0: none) and how many particles it lowered
+    integer, intent(in) :: nmax
+    integer, intent(out) :: nceil
+    ! use_w2 /= 0: also rho2(a) = sum_b w2_b W(r_ab, h_a) at the solved h (the generalised
+    ! volumes' kernel sum of an integrated density whose h comes from the count)
+    integer, intent(in) :: use_w2
+    real(dp), intent(in) :: w2(n)
+    real(dp), intent(inout) :: rho2(n)
     ! the particles solved for (1-based); the others keep h, rho, omega, nneigh (block steps)
     integer, intent(in) :: nact, act(nact)
     real(dp), intent(in) :: pos(3, n), mass(n), node_lo(3, nnode), node_hi(3, nnode)
@@ -88,20 +96,23 @@ contains
     integer, intent(out) :: nfail, nfloor
     integer, allocatable :: idx(:)
     real(dp), allocatable :: d2(:)
-    integer :: a, b, it, cap, nf, cnt, ia
+    integer :: a, b, it, cap, nf, cnt, ia, cnt2
     integer(8) :: k
-    real(dp) :: hh, hnew, radius, rs, drs, rhoh, f, df, hlo, hhi, dx(3), hold
-    logical :: converged, floored
+    real(dp) :: hh, hnew, radius, rs, drs, rhoh, f, df, hlo, hhi, dx(3), hold, rs2, drs2
+    logical :: converged, floored, ceiled
 
     nfail = 0
     nfloor = 0
+    nceil = 0
     hratio_max = 0.0_dp
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo, node_hi, node_start, &
     !$omp        node_end, node_child, boxsize, periodic, ntab, tab, eta, htol, hmax, &
-    !$omp        use_list, noff, nnb, nlist, slack, nmin, floored_flag, nact, act) &
+    !$omp        use_list, noff, nnb, nlist, slack, nmin, floored_flag, nact, act, nmax, &
+    !$omp        use_w2, w2, rho2) &
     !$omp private(idx, d2, a, b, k, it, cap, nf, cnt, hh, hnew, radius, rs, drs, rhoh, f, df, ia, &
-    !$omp         hlo, hhi, dx, hold, converged, floored) reduction(+:nfail, nfloor) &
+    !$omp         cnt2, rs2, drs2, &
+    !$omp         hlo, hhi, dx, hold, converged, floored, ceiled) reduction(+:nfail, nfloor, nceil) &
     !$omp reduction(max:hratio_max)
     cap = 256
     allocate (idx(cap), d2(cap))
@@ -194,14 +205,32 @@ contains
           nfloor = nfloor + 1
         end if
       end if
+      ceiled = .false.
+      if (nmax > 0 .and. cnt > nmax) then
+        call count_ceiling(nmax, hh, nf, d2, ceiled)
+        if (ceiled) then
+          call density_sums(ndim, hh, nf, idx, d2, n, mass, ntab, tab, rs, drs, cnt)
+          nceil = nceil + 1
+        end if
+      end if
+      if (use_w2 /= 0) then
+        call density_sums(ndim, hh, nf, idx, d2, n, w2, ntab, tab, rs2, drs2, cnt2)
+        rho2(a) = rs2
+      end if
       h(a) = hh
       hratio_max = max(hratio_max, hh/hold)
       rho(a) = rs
       floored_flag(a) = merge(1, 0, floored)
+      if (ceiled) floored_flag(a) = 2
       if (floored) then
         omega(a) = 1.0_dp
       else
         omega(a) = 1.0_dp + hh*drs/(ndim*rs)
+        ! below the ceiling h no longer follows rho: the grad-h term at that h where it is
+        ! above 1 (the kernel's edge in a denser shell: the term the particle had before the
+        ! ceiling bit, continuous across it), 1 where it is below (a clump inside the kernel
+        ! drives it to 0, and a small Omega multiplies the pressure force)
+        if (ceiled) omega(a) = max(omega(a), 1.0_dp)
       end if
       nneigh(a) = cnt
     end do
@@ -355,6 +384,77 @@ contains
     if (2.0_dp*hh > radius) call regather(2.0_dp*hh, a, n, pos, nnode, node_lo, node_hi, &
                   node_start, node_end, node_child, boxsize, periodic, cap, idx, d2, nf, radius)
   end subroutine count_floor
+
+  !> The neighbour-count ceiling: a particle with more than nmax particles (itself included)
+  !> within 2 hh gets 2 h midway between its nmax-th and (nmax+1)-th nearest distances, so
+  !> that exactly nmax lie within 2 h (fewer where several lie at the nmax-th distance, a
+  !> lattice's shell: 2 h is then just inside it). The candidates d(1:nf) hold every
+  !> particle within 2 hh (more than nmax of them), so both distances are among them; they
+  !> are found by a selection on a copy (a rare path: the hollow centre of a blast, a
+  !> particle whose kernel reaches into a dense shell). ok = .false. leaves hh unchanged.
+  subroutine count_ceiling(nmax, hh, nf, d, ok)
+    integer, intent(in) :: nmax, nf
+    real(dp), intent(inout) :: hh
+    real(dp), intent(in) :: d(nf)
+    logical, intent(out) :: ok
+    real(dp), allocatable :: w(:)
+    real(dp) :: dk, dk1, x
+    ok = .false.
+    if (nf <= nmax) return
+    w = d(1:nf)
+    dk = select_kth(w, nf, nmax)
+    dk1 = minval(w(nmax + 1:nf))
+    if (.not. (dk1 > 0.0_dp)) return
+    if (dk1 - dk > 1.0e-9_dp*dk1) then
+      x = 0.25_dp*(dk + dk1)
+    else
+      ! a tie at the boundary (a lattice): below all of the tied particles, so that the
+      ! recount cannot take them in by rounding
+      x = 0.5_dp*dk*(1.0_dp - 1.0e-9_dp)
+    end if
+    if (x >= hh) return
+    hh = x
+    ok = .true.
+  end subroutine count_ceiling
+
+  !> The k-th smallest of w(1:n) (Hoare's selection, in place): on return w(1:k) hold the k
+  !> smallest, w(k) the k-th, w(k+1:n) the rest.
+  function select_kth(w, n, k) result(x)
+    integer, intent(in) :: n, k
+    real(dp), intent(inout) :: w(n)
+    real(dp) :: x, pivot, tmp
+    integer :: lo, hi, i, j
+    lo = 1
+    hi = n
+    do while (lo < hi)
+      pivot = w((lo + hi)/2)
+      i = lo
+      j = hi
+      do while (i <= j)
+        do while (w(i) < pivot)
+          i = i + 1
+        end do
+        do while (w(j) > pivot)
+          j = j - 1
+        end do
+        if (i <= j) then
+          tmp = w(i)
+          w(i) = w(j)
+          w(j) = tmp
+          i = i + 1
+          j = j - 1
+        end if
+      end do
+      if (k <= j) then
+        hi = j
+      else if (k >= i) then
+        lo = i
+      else
+        exit
+      end if
+    end do
+    x = w(k)
+  end function select_kth
 
   !> Candidates within r of particle a into the thread's buffers, growing them if needed.
   !> (A module procedure, not an internal one: an internal procedure would see the host's

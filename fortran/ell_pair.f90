@@ -23,8 +23,16 @@
     real(dp) :: term, wa, wb, dw
     call kernel_lookup(min(r*hainv, 2.0_dp), ntab, tab, wa, dw)
     call kernel_lookup(min(r*hbinv, 2.0_dp), ntab, tab, wb, dw)
-    term = (mb*qa*qb*ca*cb*(wa*hanorm + wb*hbnorm)*dell)/((qa + qb)*(rhoa + rhob)*(ca + cb)*(ha + hb))
+    term = pair_ell_term(wa*hanorm, wb*hbnorm, mb, qa, qb, ca, cb, dell, rhoa, rhob, ha, hb)
   end function pair_ell_diffusion
+
+  !> The pair term from the pair's kernel values wan = W(r_ab, h_a), wbn = W(r_ab, h_b) (a
+  !> force loop has them already).
+  pure function pair_ell_term(wan, wbn, mb, qa, qb, ca, cb, dell, rhoa, rhob, ha, hb) result(term)
+    real(dp), intent(in) :: wan, wbn, mb, qa, qb, ca, cb, dell, rhoa, rhob, ha, hb
+    real(dp) :: term
+    term = (mb*qa*qb*ca*cb*(wan + wbn)*dell)/((qa + qb)*(rhoa + rhob)*(ca + cb)*(ha + hb))
+  end function pair_ell_term
 
   !> The rate d ln rho_a/dt from the pair terms' sum s.
   pure function ell_diffusion_rate(kappa, s, qa) result(rate)

@@ -66,7 +66,7 @@ contains
     real(dp) :: hda, fpa, fpb, aab, bab, vsa, wab, dra
     integer :: ia
     real(dp) :: ma, mainv, xainv, rhoa, at, sig, rw, ramp
-    real(dp) :: sd, ella, qa
+    real(dp) :: sd, ella, qa, wan, wbn
     logical :: std, diffuse
 
     std = (scheme == SCHEME_STD)
@@ -83,7 +83,7 @@ contains
     !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
     !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb, &
     !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra, &
-    !$omp         sd, ella, qa)
+    !$omp         sd, ella, qa, wan, wbn)
     !$omp do schedule(static)
     do a = 1, n
       prho2(a) = pres(a)/(omega(a)*rho(a)*rho(a))
@@ -122,7 +122,8 @@ contains
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
         call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
-        call pair_gradients(std, dx, r, hainv, hda, ca, hinv(b), hnorm(b), cij(:, b), ntab, tab, ga, gb)
+        call pair_gradients_w(std, dx, r, hainv, hda, ca, hinv(b), hnorm(b), cij(:, b), ntab, tab, &
+                              ga, gb, wan, wbn)
         dv = vxa - vel(:, b)
         vdotr = dv(1)*dx(1) + dv(2)*dx(2) + dv(3)*dx(3)
         piab = 0.0_dp
@@ -160,9 +161,8 @@ contains
         dra = dra + xv(b)*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3))
         dua = dua + fpa*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3)) &
               + 0.5_dp*mass(b)*piab*(dv(1)*gbar(1) + dv(2)*gbar(2) + dv(3)*gbar(3))
-        if (diffuse) sd = sd + pair_ell_diffusion(r, hainv, hda, hinv(b), hnorm(b), mass(b), qa, &
-                                                  qd(b), cs(a), cs(b), ell(b) - ella, rhoa, &
-                                                  rho(b), ha, h(b), ntab, tab)
+        if (diffuse) sd = sd + pair_ell_term(wan, wbn, mass(b), qa, qd(b), cs(a), cs(b), &
+                                             ell(b) - ella, rhoa, rho(b), ha, h(b))
       end do
       if (diffuse) rate(a) = ell_diffusion_rate(kappa, sd, qa)
       acc(:, a) = acca

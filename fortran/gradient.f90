@@ -72,6 +72,39 @@
     end if
   end subroutine pair_gradients
 
+  !> pair_gradients, also returning the pair's kernel values wan = W(r, h_a), wbn = W(r, h_b)
+  !> (the callers that need them too, sph_forces_ve's ell diffusion, save two table lookups
+  !> per pair).
+  pure subroutine pair_gradients_w(std, dx, r, hainv, hanorm, ca, hbinv, hbnorm, cb, ntab, tab, &
+                                   ga, gb, wan, wbn)
+    logical, intent(in) :: std
+    real(dp), intent(in) :: dx(3), r, hainv, hanorm, ca(6), hbinv, hbnorm, cb(6)
+    integer, intent(in) :: ntab
+    real(dp), intent(in) :: tab(4, ntab)
+    real(dp), intent(out) :: ga(3), gb(3), wan, wbn
+    real(dp) :: wa, dwa, wb, dwb, rinv
+    call kernel_lookup(r*hainv, ntab, tab, wa, dwa)
+    call kernel_lookup(r*hbinv, ntab, tab, wb, dwb)
+    wan = wa*hanorm
+    wbn = wb*hbnorm
+    if (std) then
+      if (r > 0.0_dp) then
+        rinv = 1.0_dp/r
+      else
+        rinv = 0.0_dp
+      end if
+      ga = dwa*hanorm*hainv*rinv*dx
+      gb = dwb*hbnorm*hbinv*rinv*dx
+    else
+      ga(1) = -wan*(ca(1)*dx(1) + ca(4)*dx(2) + ca(5)*dx(3))
+      ga(2) = -wan*(ca(4)*dx(1) + ca(2)*dx(2) + ca(6)*dx(3))
+      ga(3) = -wan*(ca(5)*dx(1) + ca(6)*dx(2) + ca(3)*dx(3))
+      gb(1) = -wbn*(cb(1)*dx(1) + cb(4)*dx(2) + cb(5)*dx(3))
+      gb(2) = -wbn*(cb(4)*dx(1) + cb(2)*dx(2) + cb(6)*dx(3))
+      gb(3) = -wbn*(cb(5)*dx(1) + cb(6)*dx(2) + cb(3)*dx(3))
+    end if
+  end subroutine pair_gradients_w
+
   !> r_ab . (G_a + G_b)/2 / r_ab^2 for r2 = |dx|^2 > 0, r = sqrt(r2), in the scheme of
   !> pair_gradients.
   pure function pair_radial_gradient(std, dx, r2, r, hainv, hanorm, ca, hbinv, hbnorm, cb, ntab, &

@@ -15,6 +15,7 @@ fortran_modules = files(
   'av_switch.f90',
   'render.f90',
   'blocks.f90',
+  'sums.f90',
 )
 # gradient.f90, min_image.f90, filter_pair.f90 and ell_pair.f90 are not compiled alone: the
 # modules that run them once per pair include them, so that they inline (their headers say which)

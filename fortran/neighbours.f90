@@ -20,7 +20,7 @@ module sph_neighbours
   use sph_kinds, only: dp
   implicit none
   private
-  public :: build_lists, filter_pair, list_filter, filter_all, list_limiter
+  public :: build_lists, filter_pair, list_filter, filter_all, list_gather_limit, list_scatter_level
 
   integer, parameter :: stack_size = 256, chunk = 32
 
@@ -249,31 +249,78 @@ contains
     !$omp end parallel do
   end subroutine filter_all
 
-  !> The block steps' limiter over the lists of the particles act(1:nact): the gather,
-  !> nb_min(a) = min over a's list of lim(b), and the scatter, need(b) = max over the active
-  !> a whose list holds b of level(a) - dlevel (need starts at -1). The scatter is an atomic
-  !> max, whose result does not depend on the order: the same for any thread count.
-  subroutine list_limiter(n, noff, nnb, nl, nlist, nact, act, lim, level, dlevel, nb_min, need)
-    integer, intent(in) :: n, nl, nact, act(nact), dlevel
+  !> The block steps' limiter, gathered, over the lists of the particles act(1:nact): the
+  !> limit lim(b) of a neighbour is dt_part(b) if it is active (its criteria's new limit),
+  !> else dt_limit(b) (its last); cap(a) = min over a's list of f_ab lim(b), with f_ab = 1
+  !> where either particle of the pair is strict (abs(drho/dt) lim > dlnrho rho: its density
+  !> changes fast on its step) and f_ab = factor elsewhere (huge where a has no neighbour).
+  !> dlnrho <= 0: no pair is strict. Each active particle writes only its own cap: the same
+  !> for any thread count, and no pass over the inactive particles.
+  subroutine list_gather_limit(n, noff, nnb, nl, nlist, nact, act, active, dt_part, dt_limit, &
+                               drhodt, rho, dlnrho, factor, cap)
+    integer, intent(in) :: n, nl, nact, act(nact)
     integer(8), intent(in) :: noff(n + 1)
-    integer, intent(in) :: nnb(n), nlist(nl), level(n)
-    real(dp), intent(in) :: lim(n)
-    real(dp), intent(out) :: nb_min(n)
-    integer, intent(out) :: need(n)
-    integer :: ia, a, b, la, cur
+    integer, intent(in) :: nnb(n), nlist(nl)
+    integer(1), intent(in) :: active(n)
+    real(dp), intent(in) :: dt_part(n), dt_limit(n), drhodt(n), rho(n), dlnrho, factor
+    real(dp), intent(inout) :: cap(n)
+    integer :: ia, a, b
     integer(8) :: k
-    real(dp) :: m
-    nb_min = huge(1.0_dp)
-    need = -1
+    real(dp) :: m, f
+    real(dp), allocatable :: lim(:)
+    integer(1), allocatable :: strict(:)
+    ! every particle's limit and strictness first (one pass, no pair), then the pairs
+    allocate (lim(n), strict(n))
+    !$omp parallel do if (n >= 4096) schedule(static) default(none) &
+    !$omp shared(n, active, dt_part, dt_limit, drhodt, rho, dlnrho, lim, strict) private(b)
+    do b = 1, n
+      if (active(b) /= 0) then
+        lim(b) = dt_part(b)
+      else
+        lim(b) = dt_limit(b)
+      end if
+      strict(b) = 0_1
+      if (dlnrho > 0.0_dp) then
+        if (abs(drhodt(b))*lim(b) > dlnrho*rho(b)) strict(b) = 1_1
+      end if
+    end do
+    !$omp end parallel do
     !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
-    !$omp shared(nact, act, level, dlevel, noff, nnb, nlist, lim, need, nb_min) private(ia, a, la, m, k, b, cur)
+    !$omp shared(nact, act, noff, nnb, nlist, lim, strict, factor, cap) private(ia, a, b, k, m, f)
     do ia = 1, nact
       a = act(ia)
-      la = level(a) - dlevel
       m = huge(1.0_dp)
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
-        m = min(m, lim(b))
+        f = factor
+        if (strict(a) /= 0 .or. strict(b) /= 0) f = 1.0_dp
+        m = min(m, f*lim(b))
+      end do
+      cap(a) = m
+    end do
+    !$omp end parallel do
+    deallocate (lim, strict)
+  end subroutine list_gather_limit
+
+  !> The block steps' limiter, scattered: need(b) = max over the particles a of act(1:nact)
+  !> whose list holds b of level(a) - dlevel (-1 where no list holds b). An atomic max, whose
+  !> result does not depend on the order: the same for any thread count. With dlevel = 0 and
+  !> level = 0 it marks the members of the lists (0), the halo of a partial evaluation.
+  subroutine list_scatter_level(n, noff, nnb, nl, nlist, nact, act, level, dlevel, need)
+    integer, intent(in) :: n, nl, nact, act(nact), dlevel
+    integer(8), intent(in) :: noff(n + 1)
+    integer, intent(in) :: nnb(n), nlist(nl), level(n)
+    integer, intent(out) :: need(n)
+    integer :: ia, a, b, la, cur
+    integer(8) :: k
+    need = -1
+    !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
+    !$omp shared(nact, act, level, dlevel, noff, nnb, nlist, need) private(ia, a, la, k, b, cur)
+    do ia = 1, nact
+      a = act(ia)
+      la = level(a) - dlevel
+      do k = noff(a) + 1, noff(a) + nnb(a)
+        b = nlist(k)
         !$omp atomic read
         cur = need(b)
         if (cur < la) then
@@ -281,9 +328,8 @@ contains
           need(b) = max(need(b), la)
         end if
       end do
-      nb_min(a) = m
     end do
     !$omp end parallel do
-  end subroutine list_limiter
+  end subroutine list_scatter_level
 
 end module sph_neighbours

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -72,12 +72,26 @@ LEVELS = 40
 TICKS = 1 << LEVELS
 #: the limiter, gathered: a particle's step limit at most this factor above the smallest
 #: limit among its neighbours (a power of 2; 4 let the 32^3 Sedov drift to |dE|/E0 1.4e-3
-#: by t = 0.1, 2 keeps it at the global steps' 8.7e-4: README "Time to solution")
+#: by t = 0.1, 2 keeps it at the global steps' 8.7e-4: README "Time to solution"); the
+#: namelist's &timestep limiter (a run's Block carries its Limiter)
 LIMITER = 2.0
 #: the limiter, scattered: an inactive neighbour of an active particle more than this many
 #: levels above it (a step more than 4 times longer) is woken
 _LIMIT_LEVELS = 2
 
+
+@dataclass(frozen=True)
+class Limiter:
+    """The limiter's settings (&timestep limiter, limiter_dlnrho): a particle's step limit at
+    most ``factor`` times the smallest limit among its neighbours, and 1 times it for a pair
+    one of whose particles changes its density by more than ``dlnrho`` over its step
+    (|d ln rho/dt| dt_limit > dlnrho: those two take the same level; 0: never)."""
+    factor: float = LIMITER
+    dlnrho: float = 0.05
+
+    @classmethod
+    def from_config(cls, cfg) -> "Limiter":
+        return cls(float(cfg.timestep.limiter), float(cfg.timestep.limiter_dlnrho))
 
 
 @dataclass
@@ -96,6 +110,9 @@ class Block:
     #: block replays the same tree (NeighbourSearch.restore); 0: none (build one)
     tree_cost0: float = 0.0
     tree_pad: float = 0.0
+    limiter: Limiter = Limiter()
+    #: the drift's unused rho_half/rho_rate arguments with the summation density
+    unused: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
 
     def time(self, tick) -> float | np.ndarray:
         return self.t_start + self.length * (np.asarray(tick, dtype=np.float64) / TICKS)
@@ -113,12 +130,12 @@ class Block:
                 "BlockTreeCost": self.tree_cost0, "BlockTreePad": self.tree_pad}
 
     @classmethod
-    def from_meta(cls, meta: dict) -> "Block | None":
+    def from_meta(cls, meta: dict, limiter: Limiter = Limiter()) -> "Block | None":
         if "BlockLength" not in meta or int(meta.get("BlockTick", TICKS)) >= TICKS:
             return None
         return cls(float(meta["BlockStart"]), float(meta["BlockLength"]), int(meta["BlockTick"]),
                    tree_cost0=float(meta.get("BlockTreeCost", 0.0)),
-                   tree_pad=float(meta.get("BlockTreePad", 0.0)))
+                   tree_pad=float(meta.get("BlockTreePad", 0.0)), limiter=limiter)
 
 
 def has_bin_state(path) -> bool:
@@ -197,24 +214,34 @@ def _pairs(step: Step, n: int) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
-def start_block(state: ParticleState, t_start: float, length: float) -> Block:
+def start_block(state: ParticleState, t_start: float, length: float,
+                limiter: Limiter = Limiter()) -> Block:
     """A new block from a synchronised state: every particle's level from its step limit."""
     level = level_for(state.dt_limit, length)
     state.level[:] = level
     state.tick0[:] = 0
     state.tick1[:] = _steplen(level)
-    return Block(float(t_start), float(length), 0)
+    return Block(float(t_start), float(length), 0, limiter=limiter)
 
 
-def begin(state: ParticleState, step: Step, length: float) -> Block:
+def begin(state: ParticleState, step: Step, length: float,
+          limiter: Limiter = Limiter()) -> Block:
     """A state put on block steps from its time: the bin fields, a full evaluation, every
     particle's step limit with the limiter (:func:`initialise`) and a block of ``length``
     (the driver does the same steps around its restarts and outputs; tests and benchmarks
     that drive :func:`block_substep` themselves start with this)."""
     state.ensure_fields(bin_fields(step))
     step.compute(state)
-    initialise(state, step)
-    return start_block(state, state.time, length)
+    initialise(state, step, limiter)
+    return start_block(state, state.time, length, limiter)
+
+
+def open_steps(state: ParticleState, block: Block | None) -> np.ndarray:
+    """int8 per particle: 1 for a particle inside its step at the block's tick (its v and u
+    at the current time are the predicted ones), 0 for one whose step ends or starts now."""
+    if block is None:
+        return np.zeros(state.n, dtype=np.int8)
+    return (state.tick0 != block.tick).view(np.int8)
 
 
 @contextmanager
@@ -235,34 +262,32 @@ def synchronised(state: ParticleState, block: Block | None):
         state.vel, state.u = vel, u
 
 
-def initialise(state: ParticleState, step: Step) -> None:
+def initialise(state: ParticleState, step: Step, limiter: Limiter = Limiter()) -> None:
     """After the first (full) evaluation of a run on block steps (whose state carried
     BLOCK_FIELDS already): each particle's step limit, with the limiter over its neighbours."""
     state.active[:] = 1
-    _new_limits(state, step, np.arange(state.n))
+    _new_limits(state, step, np.arange(state.n), limiter)
     if step.cij.shape == (6, state.n) and not np.shares_memory(step.cij, state.cij):
         state.cij[:] = step.cij.T
 
 
-def _limiter(state: ParticleState, step: Step, act: np.ndarray, lim: np.ndarray):
-    """(nb_min, need) over the active particles' lists (fortran: list_limiter)."""
+def _new_limits(state: ParticleState, step: Step, act: np.ndarray, limiter: Limiter) -> None:
+    """dt_limit of the active particles (``state.active`` set, ``act`` their 0-based indices):
+    their criteria's limit, at most ``limiter.factor`` times the smallest limit among their
+    neighbours (an active neighbour's new limit, the others' last), or at most that smallest
+    limit where either particle of the pair changes its density by more than
+    ``limiter.dlnrho`` over its limit (fortran list_gather_limit: one pass over the active
+    particles' lists, none over the others)."""
     s = step.search
-    nb_min = np.empty(state.n)
-    need = np.empty(state.n, dtype=np.int32)
-    _core.list_limiter(s.noff, s.nnb, s.nlist, (act + 1).astype(np.int32), lim, state.level,
-                       _LIMIT_LEVELS, nb_min, need)
-    return nb_min, need
-
-
-def _new_limits(state: ParticleState, step: Step, act: np.ndarray) -> None:
-    """dt_limit of the active particles: their criteria's limit, at most LIMITER times the
-    smallest limit among their neighbours (the others' as last computed)."""
-    lim = state.dt_limit.copy()
-    lim[act] = step.dt_part[act]
-    nb_min, _ = _limiter(state, step, act, lim)
-    capped = nb_min[act]
-    capped = np.where(capped < np.finfo(np.float64).max / (2 * LIMITER), LIMITER * capped, np.inf)
-    state.dt_limit[act] = np.minimum(lim[act], capped)
+    if state.has("drhodt"):
+        drhodt, dln = state.drhodt, float(limiter.dlnrho)
+    else:
+        drhodt, dln = state.dt_limit, 0.0        # unread: no pair is strict
+    cap = np.empty(state.n)
+    _core.list_gather_limit(s.noff, s.nnb, s.nlist, (act + 1).astype(np.int32), state.active,
+                            step.dt_part, state.dt_limit, drhodt, state.rho, dln,
+                            float(limiter.factor), cap)
+    state.dt_limit[act] = np.minimum(step.dt_part[act], cap[act])
 
 
 def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[ParticleState, ForceReport, float, int]:
@@ -284,19 +309,26 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     # active ones are evaluated afresh below); v and u of everyone predicted to T1 from the
     # middle of its step; active: the steps that end at T1
     d = step.domain
-    # continuity density: the closed rho of the steps that open now (block_drift drifts it)
-    rho_closed = new.rho[new.tick0 == T] if step.continuity else None
+    # continuity density: ln rho by each particle's own kick-drift-kick, as u (in the same
+    # pass: a step that opens now takes its rate from the closed rho and drho/dt of its last
+    # evaluation, and every particle's rho is its prediction at T1)
+    if step.continuity:
+        rho_half, rho_rate = new.rho_half, new.rho_rate
+    else:
+        if block.unused.shape != (2, new.n):
+            block.unused = np.zeros((2, new.n))
+        rho_half, rho_rate = block.unused
     _core.block_drift(d.ndim, T, T1, block.t_start, block.length, float(TICKS), d.box_lo,
                       d.boxsize, d.periodic, new.tick0, new.tick1, new.pos.T, new.vel.T,
                       new.acc.T, new.u, new.dudt, new.rho, new.drhodt, new.h, new.cij.T,
-                      new.vel_pred.T, new.u_pred, new.active)
-    if step.continuity:
-        _continuity_drift(new, block, T, T1, rho_closed)
+                      new.vel_pred.T, new.u_pred, new.active, int(step.continuity), rho_half,
+                      rho_rate)
     block.tick = T1
     new.time = block.now
     new.step = state.step + 1
     # 4. the partial evaluation (puts the state in tree order)
     t_mid = time.perf_counter()
+    t_drift = t_mid - t_start
     # the tree: built at the block's first substep, refitted after (a restart inside the
     # block replays the interrupted run's tree first)
     if T > 0 and step.search.nnode == 0 and block.tree_cost0 > 0.0:
@@ -314,7 +346,9 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
         if bad:
             raise RuntimeFailure(f"block steps: {bad}; the time step may be too long")
         new.rho[act] = new.rho_half[act] * np.exp(half * new.drhodt[act] / new.rho[act])
-    _new_limits(new, step, act)
+    t_lim = time.perf_counter()
+    report.timings["kick"] = t_lim - t_after
+    _new_limits(new, step, act, block.limiter)
     want = level_for(new.dt_limit[act], block.length)
     # up (a longer step) only to a level whose steps start at T1: T1 a multiple of its length
     lowest = np.zeros_like(want)
@@ -326,27 +360,12 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     new.tick0[act] = T1
     new.tick1[act] = T1 + _steplen(level) if T1 < TICKS else T1
     block.woken = wake(new, step, block, act) if T1 < TICKS else 0
+    t_end = time.perf_counter()
+    report.timings["drift"] = t_drift
+    report.timings["limiter"] = t_end - t_lim
     block.t_eval += t_after - t_mid
-    block.t_book += (t_mid - t_start) + (time.perf_counter() - t_after)
+    block.t_book += t_drift + (t_end - t_after)
     return new, report, dt, int(act.size)
-
-
-def _continuity_drift(state: ParticleState, block: Block, T: int, T1: int,
-                      rho_closed: np.ndarray) -> None:
-    """Continuity density: ln rho by each particle's own kick-drift-kick, as u. A step that
-    opens at T takes its rate from the closed rho (``rho_closed``, of those steps, in order)
-    and drho/dt of its last evaluation and kicks rho_half = rho exp(rate (t1 - t0)/2); every
-    particle's rho is then its prediction at T1, rho_half exp((t(T1) - t_mid) rate) (at t1 the
-    global KDK's predicted value), which replaces block_drift's multiplicative drift."""
-    t0 = block.time(state.tick0)
-    t1 = block.time(state.tick1)
-    opening = state.tick0 == T
-    if opening.any():
-        rate = state.drhodt[opening] / rho_closed
-        state.rho_rate[opening] = rate
-        state.rho_half[opening] = rho_closed * np.exp(0.5 * (t1 - t0)[opening] * rate)
-    lag = block.time(T1) - 0.5 * (t0 + t1)
-    state.rho[:] = state.rho_half * np.exp(lag * state.rho_rate)
 
 
 def wake(state: ParticleState, step: Step, block: Block, act: np.ndarray) -> int:
@@ -354,10 +373,13 @@ def wake(state: ParticleState, step: Step, block: Block, act: np.ndarray) -> int
     than two below theirs get the step of level (theirs - 2), ending at the first tick of
     that level after now; their opening kick and drift are corrected to it. Returns how
     many particles were woken."""
-    _, need = _limiter(state, step, act, state.dt_limit)
+    s = step.search
+    need = np.empty(state.n, dtype=np.int32)
+    _core.list_scatter_level(s.noff, s.nnb, s.nlist, (act + 1).astype(np.int32), state.level,
+                             _LIMIT_LEVELS, need)
     T = block.tick
-    inactive = state.tick0 != T
-    woken = np.flatnonzero(inactive & (need > state.level))
+    need[act] = -1            # the active particles' own steps start now: not woken
+    woken = np.flatnonzero(need > state.level)
     if woken.size == 0:
         return 0
     k = need[woken].astype(np.int32)

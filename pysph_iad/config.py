@@ -143,6 +143,19 @@ class SphConfig:
         doc="Fewest particles (itself and its neighbours r < 2 max(h_a, h_b), the list the "
         "tensor is summed over) with which a particle uses the IAD tensor; with fewer it falls "
         "back to the vector scheme (counted in iad_fallback and iad_min_neigh_hits).")
+    nb_ceiling: float = param(2.0, min=0, max=10,
+        doc="Neighbour-count ceiling: a particle whose solved h holds more than nb_ceiling*nb "
+        "particles (itself included) within 2h gets the h that holds that many (2 h midway to "
+        "the next particle; Omega = 1 there), so no neighbour count runs away (a blast's "
+        "hollow centre, a kernel reaching into a dense shell). 0: none. Must exceed 1.")
+    continuity_h: str = param("auto", choices=("auto", "count", "density"),
+        doc="With density = 'continuity', where h comes from: 'count', the summation solve of "
+        "every other density (h_a = eta (m_a/rho_sum)^(1/d) with the kernel sum, bounded by "
+        "nb_ceiling; the integrated rho is kept for the equations); 'density', h = eta "
+        "(m/rho)^(1/d) of the integrated rho (no solve; neighbour counts unbounded where rho "
+        "no longer follows the particles, 1,437 at a Sedov blast's centre); 'auto': 'density' "
+        "with self-gravity's softening correction (its continuity form, the energy's exact "
+        "closure, assumes h follows rho), else 'count'.")
     nb_floor: float = param(0.0, min=0, max=1,
         doc="Neighbour-count floor, a fraction of nb (0: none, the default): a particle whose "
         "solved h leaves fewer than nb_floor*nb particles (itself included) within 2h, as "
@@ -237,6 +250,11 @@ class SphConfig:
         return _PRESET_NOTES.get(name)
 
     def cross_check(self) -> list[tuple[str, str]]:
+        if 0 < self.nb_ceiling <= 1:
+            return [("nb_ceiling", f"must exceed 1 (or be 0: no ceiling): {self.nb_ceiling!r} "
+                     "would hold fewer neighbours than nb itself")]
+        if self.nb_floor > 0 and self.nb_ceiling > 0 and self.nb_floor >= self.nb_ceiling:
+            return [("nb_floor", f"must be below nb_ceiling ({self.nb_ceiling!r})")]
         if self.volume_weights == "atwood" and not self.atwood_max > self.atwood_min:
             return [("atwood_max", f"must exceed atwood_min ({self.atwood_min!r}) when "
                      "volume_weights = 'atwood'")]
@@ -354,6 +372,23 @@ class TimestepConfig:
                             "pairs of max(c_a, c_b) - beta min(v_ab . r_ab / r_ab, 0) (Monaghan "
                             "1997, as Phantom); 'particle', the former dt = C h / (c + 1.2 "
                             "(alpha c + beta mu_max)) (Monaghan 1992).")
+    limiter: float = param(2.0, min=1, max=8,
+        doc="Individual time steps, the limiter gathered: a particle's step limit is at most this "
+        "factor times the smallest limit among its neighbours (2: a neighbour at most one level "
+        "coarser, as Phantom's; the scattered limiter wakes a particle more than two levels "
+        "coarser than an active neighbour).")
+    limiter_dlnrho: float = param(0.05, min=0, max=1,
+        doc="Individual time steps: where either particle of a pair would change its density by "
+        "more than this fraction over its step (abs(d ln rho/dt) dt_limit), the pair's factor is 1 "
+        "instead of limiter: the two take the same level (0: never). The young blast's energy "
+        "error is made by such pairs on neighbouring levels (README \"Time to solution\").")
+    halo: str = param("auto", choices=("auto", "predicted", "solved"),
+        doc="Individual time steps, the inactive neighbours an active particle reads: "
+        "'predicted' (h, rho and the IAD coefficients drifted with the particle's last drho/dt, "
+        "v and u predicted: Phantom's and GADGET's practice), 'solved' (lists, h, rho, Omega "
+        "and IAD coefficients solved afresh at the current positions each substep, the former "
+        "way: about twice the geometry's cost) or 'auto': 'solved' where self-gravity's "
+        "softening correction reads the neighbours' zeta, else 'predicted'.")
     energy_error_max: float = param(0.05, min=0,
         doc="Stability guard: a step after which the energy budget no longer closes, abs(E - E0 "
         "- W) / (E_kin + E_int + abs(E_pot))_0 > energy_error_max (E0 at the run's start, W the "

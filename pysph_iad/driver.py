@@ -12,7 +12,7 @@ import numpy as np
 from pysph_iad.config import Config
 from pysph_iad.edges import check_memory, check_output_dir, remove_stale_temporaries
 from pysph_iad.loader import config_to_namelist_text
-from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile
+from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile, conserved
 from pysph_iad.errors import PysphError, RuntimeFailure, UnstableRun
 from pysph_iad import blocksteps
 from pysph_iad.blocksteps import Block, block_substep, start_block, synchronised
@@ -95,6 +95,7 @@ class Run:
         why = blocksteps.unsupported(self.step) if cfg.timestep.individual else ""
         self.individual = cfg.timestep.individual and not why
         self.fallback_note = why
+        self.limiter = blocksteps.Limiter.from_config(cfg)
         self.block: Block | None = None      # block steps: the current block (None: synchronised)
         #: block steps: (state, tick) a failure inside the current block writes as the last good
         self.last_good: tuple[ParticleState, int] | None = None
@@ -153,7 +154,7 @@ class Run:
             self.criterion = str(meta.meta.get("DtCriterion", "courant"))
             if self.individual:
                 state.ensure_fields(blocksteps.bin_fields(self.step))
-                self.block = Block.from_meta(meta.meta)
+                self.block = Block.from_meta(meta.meta, self.limiter)
                 if from_global:
                     if self.step.continuity:   # the integrated rho as the snapshot has it
                         state.vel_pred[:] = state.vel
@@ -161,7 +162,7 @@ class Run:
                         report = self.step.compute(state, predicted=True)
                     else:
                         report = self.step.compute(state)
-                    blocksteps.initialise(state, self.step)
+                    blocksteps.initialise(state, self.step, self.limiter)
                     state.dt = report.dt
                     self.log(f"{restart.name} has no block-step state (a global-step run): "
                              f"block steps start afresh at t = {state.time:.6g}")
@@ -194,7 +195,7 @@ class Run:
         if not state.forces_valid:
             report = self.step.compute(state)
             if self.individual:
-                blocksteps.initialise(state, self.step)
+                blocksteps.initialise(state, self.step, self.limiter)
             state.dt = report.dt
             self.criterion = report.dt_criterion
             self.guard = start_guard()
@@ -238,7 +239,8 @@ class Run:
             bad = unphysical(new)
             if bad:
                 self.fail(state, snap_index, bad)
-            unstable = self.guard.check(new, self.step.energy_rate(new), dt)
+            sums = conserved(new)
+            unstable = self.guard.check(new, self.step.energy_rate(new), dt, sums["e_tot"])
             if unstable:
                 self.fail(state, snap_index, unstable, UnstableRun)
             new.dt = report.dt
@@ -247,7 +249,8 @@ class Run:
             self.updates += state.n
             self.criterion = report.dt_criterion
             wall = time.perf_counter() - t_wall0
-            diag.append(state, dt, why, report.n_fallback, wall, _bounds(report), self.work)
+            diag.append(state, dt, why, report.n_fallback, wall, _bounds(report), self.work,
+                        sums=sums)
             monitor.append(state)
             if state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12):
                 self.write(state, snap_index)
@@ -294,7 +297,7 @@ class Run:
             if self.block is not None:
                 self.t_eval += self.block.t_eval
                 self.t_book += self.block.t_book
-            self.block = start_block(state, state.time, length)
+            self.block = start_block(state, state.time, length, self.limiter)
             self.last_good = None
         block = self.block
         if self.last_good is None:
@@ -313,8 +316,11 @@ class Run:
         bad = unphysical(new)
         if bad:
             fail(bad)
-        with synchronised(new, block) as now:
-            unstable = self.guard.check(now, self.step.energy_rate(now), dt)
+        # the conserved quantities once, with the particles inside their steps counted at
+        # their predicted v and u (blocksteps.open_steps; no copy of the state)
+        open_ = blocksteps.open_steps(new, block)
+        sums = conserved(new, open_)
+        unstable = self.guard.check(new, self._power(new, block), dt, sums["e_tot"])
         if unstable:
             fail(unstable, UnstableRun)
         dt_min = float(np.min(new.dt_limit[new.active != 0])) if nact else dt
@@ -329,8 +335,8 @@ class Run:
         self.criterion = report.dt_criterion
         self.updates += nact
         wall = time.perf_counter() - t_wall0
-        with synchronised(state, block) as now:
-            diag.append(now, dt, f"block:{nact}", report.n_fallback, wall, _bounds(report), self.work)
+        diag.append(state, dt, f"block:{nact}", report.n_fallback, wall, _bounds(report), self.work,
+                    sums=sums)
         monitor.append(state)
         if block.done and (state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12)):
             self.write(state, snap_index)
@@ -344,6 +350,13 @@ class Run:
                      f"(active {nact} of {state.n})  wall {duration(wall)}  ETA {duration(eta)}  "
                      f"nb {report.nneigh_mean:.1f}  IAD fall-backs {report.n_fallback}")
         return state, steps, snap_index, k_snap, next_snap
+
+    def _power(self, state: ParticleState, block: Block) -> float:
+        """The external terms' power in the synchronised state (0 with none: no copy)."""
+        if not self.step.has_energy_rate:
+            return 0.0
+        with synchronised(state, block) as now:
+            return self.step.energy_rate(now)
 
     def fail(self, state: ParticleState, index: int, why: str,
              kind: type[RuntimeFailure] = RuntimeFailure) -> None:

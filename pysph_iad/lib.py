@@ -180,8 +180,9 @@ class Particles:
       used as it is (Omega = 1), and ``rho`` must be given with it for anything but
       ``neighbours``.
     * ``box``: None (open) or the periodic box (module doc).
-    * ``nb``, ``kernel``, ``index``, ``h_tol``, ``ntab``, ``nb_floor``: as the namelist's
-      &sph group (``nb_floor=None``: the namelist's default, 0: no count floor);
+    * ``nb``, ``kernel``, ``index``, ``h_tol``, ``ntab``, ``nb_floor``, ``nb_ceiling``: as
+      the namelist's &sph group (``None``: the namelist's default; ``nb_floor=0``: no count
+      floor, ``nb_ceiling=0``: no count ceiling);
       ``iad_cond_min``, ``beta0``: the IAD fall-back threshold and the hybrid's beta0.
     * ``iad_guard`` (test-only): False inverts every IAD tensor as it is, with no fall-back
       (a particle alone or on a plane then gets Inf/NaN coefficients: what the guard prevents).
@@ -201,7 +202,8 @@ class Particles:
     def __init__(self, pos: Any, mass: Any = None, h: Any = None, rho: Any = None, *,
                  box: Any = None, nb: float = 100.0, kernel: str = "sinc", index: float = 5.0,
                  h_tol: float = 1e-5, ntab: int = 20000, iad_cond_min: float = 1e-3,
-                 beta0: float = 0.9, nb_floor: float | None = None, iad_guard: bool = True) -> None:
+                 beta0: float = 0.9, nb_floor: float | None = None,
+                 nb_ceiling: float | None = None, iad_guard: bool = True) -> None:
         pos3, ndim = _positions(pos)
         n = pos3.shape[0]
         m = np.ones(n) if mass is None else _per_particle("mass", mass, n, scalar=True)
@@ -225,7 +227,8 @@ class Particles:
         self._step = Step(self.kernel, self.domain, GradientScheme("iad0", *self._iad_args), nb,
                           h_tol, EquationOfState("ideal", 5.0 / 3.0), [], h_max=sph.h_max,
                           omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh,
-                          nb_floor=sph.nb_floor if nb_floor is None else float(nb_floor))
+                          nb_floor=sph.nb_floor if nb_floor is None else float(nb_floor),
+                          nb_ceiling=sph.nb_ceiling if nb_ceiling is None else float(nb_ceiling))
         self._step.iad_guard = bool(iad_guard)
         zeros3 = np.zeros((n, 3))
         state = ParticleState(pos=self.domain.wrap(pos3), vel=zeros3, mass=m, u=np.zeros(n),
@@ -462,15 +465,18 @@ def neighbours(pos: Any, h: Any, box: Any = None) -> tuple[np.ndarray, np.ndarra
 
 
 def density(pos: Any, mass: Any, nb: float = 100.0, kernel: str = "sinc", index: float = 5.0,
-            box: Any = None, nb_floor: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            box: Any = None, nb_floor: float | None = None,
+            nb_ceiling: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Densities rho (N,) (mass / length^d), smoothing lengths h (N,) and the grad-h term
     Omega (N,), solved together for ``nb`` neighbours: rho_a = sum_b m_b W(|x_a - x_b|, h_a)
     (self included) with h_a = eta (m_a / rho_a)^(1/d), nb = (32 pi / 3) eta^3 in 3D; a
-    particle left with fewer than ``nb_floor * nb`` within 2h gets the h that holds that many
-    (Omega = 1 there; &sph nb_floor).
+    particle left with fewer than ``nb_floor * nb`` within 2h gets the h that holds that many,
+    one with more than ``nb_ceiling * nb`` (default 2) the h that holds that many (Omega = 1
+    there; &sph nb_floor, nb_ceiling).
 
     Example: ``rho, h, omega = density(pos, mass, nb=60, kernel='m4')``."""
-    p = Particles(pos, mass, box=box, nb=nb, kernel=kernel, index=index, nb_floor=nb_floor)
+    p = Particles(pos, mass, box=box, nb=nb, kernel=kernel, index=index, nb_floor=nb_floor,
+                  nb_ceiling=nb_ceiling)
     return p.rho, p.h, p.omega
 
 

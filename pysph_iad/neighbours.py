@@ -81,6 +81,11 @@ class NeighbourSearch:
         #: many particles the last density pass raised to it
         self.nmin = 0
         self.nfloor = 0
+        #: the neighbour-count ceiling (particles within 2 h, itself included; 0: none) and
+        #: how many particles the last density pass lowered to it
+        self.nmax = 0
+        self.nceil = 0
+        self._one = np.zeros(0)      # the unused second-sum arrays of density()
         self._n = -1
         self._nlist = np.zeros(0, dtype=np.int32)
         self.nnode = 0
@@ -174,27 +179,33 @@ class NeighbourSearch:
         return min(self.domain.hmax(), self.h_cap)
 
     def density(self, state: ParticleState, use_lists: bool = False,
-                weights: np.ndarray | None = None, act: np.ndarray | None = None) -> int:
+                weights: np.ndarray | None = None, act: np.ndarray | None = None,
+                second: tuple[np.ndarray, np.ndarray] | None = None) -> int:
         """rho, h, Omega; with use_lists the candidates come from the superset lists built by
         lists(slack=SLACK) with the previous h. Returns the number of failures;
         self.hratio_max is max(h_new/h_old). ``weights`` (default: the masses) are summed in
         their place: with the estimator X of generalised volumes, state.rho receives
         k = sum X W and h, Omega are those of V = X/k. ``act``: the particles solved for
-        (1-based int32; all by default), the others keep theirs."""
+        (1-based int32; all by default), the others keep theirs. ``second`` = (w2, out):
+        also out[a] = sum_b w2_b W(r_ab, h_a) at each solved h (in the same pass)."""
         if not use_lists:
             self.nnb[:] = 0
+        if second is None and self._one.shape != (state.n,):
+            self._one = np.zeros(state.n)
         if act is None:
             act = np.arange(1, state.n + 1, dtype=np.int32)
-        nfail, ratio, nfloor = _core.density(
+        nfail, ratio, nfloor, nceil = _core.density(
             self.domain.ndim, state.pos.T, state.mass if weights is None else weights,
             state.h, state.rho, state.omega,
             state.nneigh, self.nnode, self.node_lo, self.node_hi, self.node_start, self.node_end,
             self.node_child, self.domain.boxsize, self.domain.periodic, self.kernel.table, self.eta,
             self.h_tol, self.hmax, int(use_lists),
             self.noff, self.nnb, self._nlist if self._nlist.size else np.zeros(1, np.int32), SLACK,
-            self.nmin, self.floored, act)
+            self.nmin, self.floored, act, self.nmax, int(second is not None),
+            *(second if second is not None else (self._one, self._one)))
         self.hratio_max = float(ratio)
         self.nfloor = int(nfloor)
+        self.nceil = int(nceil)
         return int(nfail)
 
     def timestep_h(self, state: ParticleState) -> np.ndarray:
@@ -204,7 +215,7 @@ class NeighbourSearch:
         long). ``state.h`` itself when the floor raised nobody."""
         if self.nfloor == 0 or self.floored.shape != (state.n,):
             return state.h
-        raised = self.floored.astype(bool)
+        raised = self.floored == 1
         h = state.h.copy()
         h[raised] = self.eta * (state.mass[raised] / state.rho[raised]) ** (1.0 / self.domain.ndim)
         return h
@@ -269,13 +280,11 @@ class NeighbourSearch:
 
     def list_members(self, act: np.ndarray) -> np.ndarray:
         """Per particle, 0 if it is in the list of one of the particles ``act`` (1-based
-        int32), else -1 (the halo of block steps' partial evaluations; one serial pass over
-        those lists, fortran list_limiter)."""
+        int32), else -1 (the halo of block steps' partial evaluations; one pass over those
+        lists, fortran list_scatter_level)."""
         n = self.nnb.shape[0]
-        zeros = np.zeros(n)
         need = np.empty(n, dtype=np.int32)
-        _core.list_limiter(self.noff, self.nnb, self._nlist, act, zeros,
-                           np.zeros(n, dtype=np.int32), 0, np.empty(n), need)
+        _core.list_scatter_level(self.noff, self.nnb, self._nlist, act, np.zeros(n, dtype=np.int32), 0, need)
         return need
 
     def neighbours(self, a: int) -> np.ndarray:

@@ -50,14 +50,19 @@ class EnergyGuard:
         scale = c["e_kin"] + c["e_int"] + abs(c["e_pot"])
         return cls(bound, c["e_tot"], scale if scale > 0 else 1.0, 0.0, power)
 
-    def error(self, state: ParticleState, power: float, dt: float) -> tuple[float, float]:
-        """(relative energy error, external work) of ``state``, a step dt after the last one."""
+    def error(self, state: ParticleState, power: float, dt: float,
+              e_tot: float | None = None) -> tuple[float, float]:
+        """(relative energy error, external work) of ``state``, a step dt after the last one
+        (``e_tot``: its total energy, if the caller has it)."""
         work = self.work + 0.5 * (self.power + power) * dt
-        return abs(energies(state)["e_tot"] - self.e0 - work) / self.scale, work
+        if e_tot is None:
+            e_tot = energies(state)["e_tot"]
+        return abs(e_tot - self.e0 - work) / self.scale, work
 
-    def check(self, state: ParticleState, power: float, dt: float) -> str:
+    def check(self, state: ParticleState, power: float, dt: float,
+              e_tot: float | None = None) -> str:
         """'' and the state accepted, or why it is refused (the error past the bound)."""
-        err, work = self.error(state, power, dt)
+        err, work = self.error(state, power, dt, e_tot)
         if self.bound > 0 and not err <= self.bound:
             return (f"the integration is unstable: the energy budget error |E - E0 - W| / S0 "
                     f"reached {err:.3g} (previous step {self.last:.3g}), past &timestep energy_error_max = "

@@ -193,7 +193,9 @@ class Step:
     def __init__(self, kernel: Kernel, domain: Domain, gradient: GradientScheme, nb: float,
                  h_tol: float, eos: EquationOfState, terms: list[Term], *, h_max: float,
                  omega_min: float, iad_min_neigh: int, nb_floor: float,
-                 volume: VolumeElements | None = None, density: str = "summation") -> None:
+                 volume: VolumeElements | None = None, density: str = "summation",
+                 nb_ceiling: float = 2.0, continuity_h: str = "auto",
+                 halo: str = "auto") -> None:
         if density not in ("summation", "continuity"):
             raise ValueError(f"unknown density {density!r}; choose 'summation' or 'continuity'")
         if density == "continuity" and volume is not None:
@@ -216,13 +218,27 @@ class Step:
         self.iad_min_neigh = int(iad_min_neigh)
         self.nb_floor = float(nb_floor)
         self.search.nmin = int(np.ceil(nb_floor * nb)) if nb_floor > 0 else 0
+        if 0 < nb_ceiling <= 1:
+            raise ValueError(f"nb_ceiling {nb_ceiling!r} must exceed 1 (or be 0: none)")
+        self.nb_ceiling = float(nb_ceiling)
+        self.search.nmax = int(np.floor(nb_ceiling * nb)) if nb_ceiling > 0 else 0
+        if continuity_h not in ("auto", "count", "density"):
+            raise ValueError(f"unknown continuity_h {continuity_h!r}; choose 'auto', 'count' or "
+                             "'density'")
+        softened = any(getattr(t, "correction", False) for t in terms if t.name == "gravity")
+        if continuity_h == "auto":     # the softening's continuity form assumes h follows rho
+            continuity_h = "density" if softened else "count"
+        if halo not in ("auto", "predicted", "solved"):
+            raise ValueError(f"unknown halo {halo!r}; choose 'auto', 'predicted' or 'solved'")
         self.terms = list(terms)
         self.volume = volume
         #: &sph density = 'continuity': the integrator's evaluations (``predicted``) take rho
-        #: as it has integrated it, h = eta (m/rho)^(1/d) and Omega = 1; the others (set-up,
-        #: relaxation) solve the summation density, with Omega = 1 too, so that a relaxed
-        #: state is in equilibrium under the forces the run evaluates
+        #: as it has integrated it and Omega = 1, h from the neighbour count (the summation
+        #: solve, ``continuity_h = 'count'``) or from that rho (``'density'``); the others
+        #: (set-up, relaxation) solve the summation density, with Omega = 1 too, so that a
+        #: relaxed state is in equilibrium under the forces the run evaluates
         self.continuity = density == "continuity"
+        self.continuity_h = continuity_h
         self.xv = np.zeros(0)      # the estimator X of the last evaluation (generalised volumes)
         self.cij = np.zeros((0, 6)).T
         self.dt_part = np.zeros(0)
@@ -235,12 +251,14 @@ class Step:
         #: the particles of this evaluation (1-based int32), None for all: block time steps
         #: (``partial`` evaluations) update only the active ones
         self.act: np.ndarray | None = None
-        #: partial evaluations: also solve h, rho, Omega and the IAD coefficients of the
-        #: inactive particles in the active ones' lists (the *halo*), so that the pairs the
-        #: active particles sum over read a neighbour's geometry at the current positions,
-        #: consistent with each other (no namelist key; False is the former drifted state,
-        #: for the measurements of README "Time to solution")
-        self.halo = True
+        #: partial evaluations (&timestep halo = 'solved'): also solve h, rho, Omega and the
+        #: IAD coefficients of the inactive particles in the active ones' lists (the *halo*),
+        #: so that the pairs the active particles sum over read a neighbour's geometry at the
+        #: current positions; False ('predicted', the default) reads the neighbours' drifted
+        #: geometry, as Phantom and GADGET do (README "Time to solution")
+        if halo == "auto":      # the softening correction sums the neighbours' zeta
+            halo = "solved" if softened else "predicted"
+        self.halo = halo == "solved"
         #: the particles whose geometry the last partial evaluation solved (active + halo,
         #: 1-based int32; None outside partial evaluations)
         self.geo_act: np.ndarray | None = None
@@ -275,7 +293,9 @@ class Step:
         return cls(kernel, domain, GradientScheme(sph.scheme, sph.beta0, sph.iad_cond_min),
                    sph.nb, sph.h_tol, EquationOfState.from_config(cfg), terms, h_max=sph.h_max,
                    omega_min=sph.omega_min, iad_min_neigh=sph.iad_min_neigh, nb_floor=sph.nb_floor,
-                   volume=VolumeElements.from_config(sph), density=sph.density)
+                   volume=VolumeElements.from_config(sph), density=sph.density,
+                   nb_ceiling=sph.nb_ceiling, continuity_h=sph.continuity_h,
+                   halo=cfg.timestep.halo)
 
     def with_terms(self, terms: list[Term]) -> "Step":
         """The same geometry settings (kernel, box, scheme, nb, bounds, EOS) with other terms:
@@ -283,7 +303,9 @@ class Step:
         return Step(self.kernel, self.domain, self.gradient, self.nb, self.h_tol, self.eos, terms,
                     h_max=self.h_max, omega_min=self.omega_min, iad_min_neigh=self.iad_min_neigh,
                     nb_floor=self.nb_floor, volume=self.volume,
-                    density="continuity" if self.continuity else "summation")
+                    density="continuity" if self.continuity else "summation",
+                    nb_ceiling=self.nb_ceiling, continuity_h=self.continuity_h,
+                    halo="solved" if self.halo else "predicted")
 
     # --- what the terms need -----------------------------------------------------------------
     @property
@@ -429,6 +451,8 @@ class Step:
             t["tree"] = time.perf_counter() - t0
         if not (np.all(np.isfinite(state.rho)) and state.rho.min() > 0.0):
             raise RuntimeFailure("continuity density: a non-positive or non-finite integrated rho")
+        if self.continuity_h == "count":
+            return self._continuity_geometry_count(state, t)
         t0 = time.perf_counter()
         np.minimum(self.eta * (state.mass / state.rho) ** (1.0 / d.ndim), s.hmax, out=state.h)
         state.omega[:] = 1.0
@@ -456,6 +480,47 @@ class Step:
             state.nneigh[sel] = nneigh[sel]
         t["density"] = time.perf_counter() - t0
         return True
+
+    def _continuity_geometry_count(self, state: ParticleState, t: dict[str, float]) -> bool:
+        """Continuity density with h from the neighbour count (``continuity_h = 'count'``):
+        the summation solve of the other densities (superset lists with the last h, Newton on
+        their candidates, the count ceiling) gives the listed particles' h, and in the same
+        pass their kernel sum at it, rho_sum (with generalised volumes m k/X, k = sum X W, X
+        the estimator of this integrated rho); the integrated rho is kept, Omega = 1. The
+        others (block steps' inactive particles) keep their drifted h and last rho_sum."""
+        s = self.search
+        t0 = time.perf_counter()
+        self.geo_act = geo_act = self._lists(state, SLACK)
+        t["lists"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        rho_int = state.rho.copy()
+        sel = slice(None) if geo_act is None else geo_act - 1
+        if self.volume is not None:     # 'volume_power': X = V^p of this integrated rho
+            state.volume[:] = state.mass / rho_int
+            self.xv = xv = self.volume.estimator_of(state)
+            k = np.zeros(state.n)
+            nfail = s.density(state, use_lists=True, act=geo_act, second=(xv, k))
+            state.rho_sum[sel] = k[sel] * (state.mass[sel] / xv[sel])
+        else:
+            nfail = s.density(state, use_lists=True, act=geo_act)
+            state.rho_sum[sel] = state.rho[sel]
+        state.rho[:] = rho_int
+        state.omega[:] = 1.0
+        t["density"] = time.perf_counter() - t0
+        if nfail:
+            raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
+                                 f"(h limited to {self.search.hmax:.3g} by the periodic box?)")
+        t0 = time.perf_counter()
+        exact = False
+        if s.hratio_max > SLACK:       # some h grew past the slack: walk again, exactly
+            mask = None
+            if geo_act is not None:
+                mask = np.zeros(state.n, dtype=np.int32)
+                mask[geo_act - 1] = 1
+            s.lists(state, 1.0, mask)
+            exact = True
+        t["lists"] += time.perf_counter() - t0
+        return exact
 
     def _first_volumes(self, state: ParticleState, t: dict[str, float]) -> None:
         """Particles with no previous volume (a new state): a standard density solve (tree
@@ -635,6 +700,11 @@ class Step:
         evolve the per-particle quantities they own (the viscosity switch's alpha)."""
         for term in self.terms:
             term.advance(state, dt)
+
+    @property
+    def has_energy_rate(self) -> bool:
+        """Whether a term exchanges energy with the gas (overrides Term.energy_rate)."""
+        return any(type(t).energy_rate is not Term.energy_rate for t in self.terms)
 
     def energy_rate(self, state: ParticleState) -> float:
         """The power the external terms exchange with the gas (0 for a closed system)."""

@@ -108,8 +108,9 @@ def test_halo_gives_the_active_particles_the_rates_of_a_full_evaluation() -> Non
     ones' lists (the halo) exactly as a full evaluation of the same state does (bit for bit),
     and their IAD coefficients up to the drifted densities of the second ring; so the active
     particles' rates are those of the full evaluation to rounding. Measured here: 3e-14 of
-    max |a| at most; without the halo (the last evaluation's geometry, drifted) up to 2e-3."""
-    cfg = _cfg(12, True)
+    max |a| at most; without the halo (&timestep halo = 'predicted', the default: the last
+    evaluation's geometry, drifted) up to 2e-3."""
+    cfg = _cfg(12, True, extra="\n  halo = 'solved'")
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="blocks_halo_")), quiet=True)
     step = r.step
     state = r.scene.setup(cfg, r.outdir)

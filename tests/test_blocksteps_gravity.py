@@ -181,23 +181,33 @@ def test_merger_braking_on_block_steps_closes_the_energy_budget(tmp_path: Path) 
     evaluation over its half kick past P (a long step: up to the block's length), while the
     driver's W (the power of the synchronised state, trapezoidal over substeps) is 0 there;
     global steps make that error for one short step only (outputs every 0.5 s, a block end
-    at P, give the same numbers). Bounds: 2% of |W|, W within 2%."""
+    at P, give the same numbers). Bounds: 2% of |W|, W within 2%. Those figures are without
+    the strict pairs of the limiter (&timestep limiter_dlnrho = 0: 28,640 updates, 0.81x);
+    with them, as shipped (0.05), the budget closes to 0.47% of |W| but the small stars'
+    particles, whose rho moves by more than 5% over a step, stay on their neighbours'
+    levels: 36,114 updates, 1.02x the global steps'."""
     from test_wd_merger import merger_config
     from pysph_iad.scenes.wd_merger.binary import relaxed_star
     star = tmp_path / "star.hdf5"
     relaxed_star(merger_config(star), log=lambda *_: None)
     out = {}
-    for individual in (True, False):
-        cfg = merger_config(star, timestep={"individual": individual})
-        r = Run(cfg, tmp_path / str(individual), quiet=True)
-        assert r.individual == individual, r.fallback_note
+    for key, ts in (("strict", {"individual": True}),
+                    ("loose", {"individual": True, "limiter_dlnrho": 0.0}),
+                    ("global", {"individual": False})):
+        cfg = merger_config(star, timestep=ts)
+        r = Run(cfg, tmp_path / key, quiet=True)
+        assert r.individual == ts["individual"], r.fallback_note
         res = r.execute()
-        d = read_diagnostics(tmp_path / str(individual) / "diagnostics.csv")
+        d = read_diagnostics(tmp_path / key / "diagnostics.csv")
         ends = np.abs(d["time"] - np.round(d["time"])) < 1e-9
-        out[individual] = (res, d, ends)
-    (res, d, ends), (res_g, d_g, ends_g) = out[True], out[False]
-    work, work_g = d["e_work"][-1], d_g["e_work"][-1]
-    budget = np.max(np.abs(d["e_budget"][ends] - d["e_budget"][0])) / abs(work)
-    assert work < 0 and abs(work / work_g - 1) < 0.02, (work, work_g)
-    assert budget < 2e-2, budget
-    assert res.updates < 0.9 * res_g.updates, (res.updates, res_g.updates)
+        out[key] = (res, d, ends)
+    res_g, d_g, _ = out["global"]
+    budgets = {}
+    for key in ("strict", "loose"):
+        res, d, ends = out[key]
+        work, work_g = d["e_work"][-1], d_g["e_work"][-1]
+        budgets[key] = np.max(np.abs(d["e_budget"][ends] - d["e_budget"][0])) / abs(work)
+        assert work < 0 and abs(work / work_g - 1) < 0.02, (key, work, work_g)
+        assert budgets[key] < 2e-2, (key, budgets)
+    assert budgets["strict"] < budgets["loose"], budgets
+    assert out["loose"][0].updates < 0.9 * res_g.updates, (out["loose"][0].updates, res_g.updates)

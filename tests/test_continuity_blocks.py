@@ -30,13 +30,15 @@ from sedov_runs import sedov_text
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _cfg(nside: int, individual: bool, diffusion: float = 0.0, preset: str = "paper"):
+def _cfg(nside: int, individual: bool, diffusion: float = 0.0, preset: str = "paper",
+         extra: str = ""):
     """The block-step tests' Sedov (per-pair signal velocity, courant 0.18) on the integrated
     rho (with the ell diffusion kappa = ``diffusion``; preset 'continuity_ve': the default
-    preset's iad0, generalised volumes, its diffusion and relaxation)."""
+    preset's iad0, generalised volumes, its diffusion and relaxation; ``extra``: more
+    &timestep lines)."""
     text = sedov_text(nside, "iad0", preset=preset).replace("  courant = 0.2", "  courant = 0.18").replace(
         "  signal = 'particle'\n  individual = .false.",
-        f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}").replace(
+        f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}" + extra).replace(
         "  scheme = 'iad0'", "  scheme = 'iad0'\n  density = 'continuity'"
         + (f"\n  continuity_diffusion = {diffusion}" if diffusion else ""))
     assert "density = 'continuity'" in text
@@ -54,9 +56,12 @@ def sedov16(individual: bool, preset: str = "paper"):
     return cfg, res, synced
 
 
-def _check_partial_against_full(state, step, block, substeps: int) -> int:
+def _check_partial_against_full(state, step, block, substeps: int, rtol: float = 1e-10) -> int:
     """Over ``substeps`` substeps: the active particles' acc, du/dt and drho/dt against a
-    full evaluation of the state the partial one was given; returns the substeps checked."""
+    full evaluation of the state the partial one was given; returns the substeps checked.
+    ``rtol``: 1e-10 where h follows from rho in closed form; with h from the count solve the
+    two evaluations sum in their trees' orders and the Newton iteration may stop one step
+    apart (|dh| < h_tol h), so they agree to about h_tol."""
     checked = 0
     for _ in range(substeps):
         (state, _, _, _), full = substep_with_its_input(state, step, block)
@@ -72,25 +77,33 @@ def _check_partial_against_full(state, step, block, substeps: int) -> int:
             got = getattr(state, name)[act]
             # the halo's IAD coefficients are solved at the current positions as the full
             # evaluation's; rounding differs only by the sums' order (the trees' particle order)
-            assert np.max(np.abs(got - ref)) < 1e-10 * np.max(np.abs(ref)), name
+            assert np.max(np.abs(got - ref)) < rtol * np.max(np.abs(ref)), name
         # the kernel sum over the same neighbours (summed in the lists' order)
-        assert np.allclose(state.rho_sum[act], full.rho_sum[idx], rtol=1e-13, atol=0.0)
+        assert np.allclose(state.rho_sum[act], full.rho_sum[idx], rtol=max(1e-13, rtol), atol=0.0)
     return checked
 
 
+@pytest.mark.parametrize("continuity_h", ["density", "count"])
 @pytest.mark.parametrize("diffusion, preset", [(0.0, "paper"), (0.5, "paper"),
                                                (0.5, "continuity_ve")])
 def test_partial_continuity_evaluation_is_the_full_one_for_the_active_particles(diffusion,
-                                                                                preset) -> None:
-    """(With the ell diffusion too: it reads the halo's rho_sum; and the default preset's
-    generalised volumes, X = V^p of each particle's predicted rho, and its relaxation.)"""
-    cfg = _cfg(12, True, diffusion, preset)
+                                                                                preset,
+                                                                                continuity_h) -> None:
+    """With the solved halo (&timestep halo = 'solved'). (With the ell diffusion too: it
+    reads the halo's rho_sum; and the default preset's generalised volumes, X = V^p of each
+    particle's predicted rho, and its relaxation.) h from the integrated rho, or from the
+    count (the default), whose solve agrees to its tolerance."""
+    cfg = _cfg(12, True, diffusion, preset, extra="\n  halo = 'solved'")
+    cfg = config_from_text(cfg.text.replace("  density = 'continuity'",
+                                            f"  density = 'continuity'\n  continuity_h = '{continuity_h}'"), "<cblocks>")
     assert (cfg.sph.volume == "generalised") == (preset == "continuity_ve")
+    assert cfg.sph.continuity_h == continuity_h
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="cblocks_halo_")), quiet=True)
     state = r.scene.setup(cfg, r.outdir)
     block = blocksteps.begin(state, r.step, 0.05)
     assert r.step.continuity and state.has("rho_rate")
-    assert _check_partial_against_full(state, r.step, block, 8) > 0
+    rtol = 1e-10 if continuity_h == "density" else 1e-5
+    assert _check_partial_against_full(state, r.step, block, 8, rtol) > 0
 
 
 @pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
@@ -114,20 +127,21 @@ def test_partial_continuity_evaluation_with_self_gravity(preset) -> None:
 
 @pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
 def test_continuity_on_block_steps_conserves_energy_and_matches_global_accuracy(preset) -> None:
-    """16^3, courant 0.18. Measured: dE/E0 at the block ends (t = 0.05, 0.1) -9.4e-4 and
-    -9.9e-4 against the global-step continuity run's -7.9e-4 and -8.1e-4 (the summation block
-    steps: -7.9e-4, -8.8e-4 against -7.3e-4, -7.8e-4); L1 0.0960 against 0.0961; 0.80x the
-    global steps' particle updates (at this size: 141 substeps against 96 steps, so no faster
-    here, README "Continuity density"). The default preset's iad0 (generalised volumes, the
-    diffusion and the relaxation): -8.9e-4 and -9.2e-4 against -7.9e-4 and -8.1e-4, L1 0.0976
-    against 0.0976, 0.79x the updates. Bounds: the block steps' 1e-3 target with a tenth for
-    rounding on another machine (the figure is 9.9e-4), the difference to the global run
-    3e-4, L1 within 0.01 (the summation block-step test's margin), updates below 0.9x."""
+    """16^3, courant 0.18, as shipped otherwise (h from the count, the inactive neighbours
+    predicted, the limiter strict where d ln rho over a step passes 0.05). Measured: dE/E0 at
+    the block ends (t = 0.05, 0.1) -9.2e-4 and -1.02e-3 against the global-step continuity
+    run's -7.0e-4 and -7.1e-4; with the solved halo -5.8e-4 and -6.0e-4; before this issue's
+    changes (h from the integrated rho, solved halo, no strict pairs) -9.4e-4 and -9.9e-4;
+    L1 0.0897 against 0.0960 then. The default preset's iad0 (generalised volumes, the
+    diffusion and the relaxation) is in the same range. Bounds: the block steps' 1e-3 target
+    with a tenth for rounding on another machine, the difference to the global run 4e-4 (the
+    predicted neighbours' own error, 3.1e-4 here: README "Time to solution"), L1 within 0.01
+    (the summation block-step test's margin), updates below 0.9x."""
     cfg, res, synced = sedov16(True, preset)
     _, res_g, synced_g = sedov16(False, preset)
     for e, e_g in zip(synced, synced_g):
         assert abs(e) < 1.1e-3, synced
-        assert abs(e - e_g) < 3e-4, (synced, synced_g)
+        assert abs(e - e_g) < 4e-4, (synced, synced_g)
     l1, l1_g = measure(cfg, res.state)["l1_density"], measure(cfg, res_g.state)["l1_density"]
     assert abs(l1 - l1_g) < 0.01, (l1, l1_g)
     assert res.updates < 0.9 * res_g.updates, (res.updates, res_g.updates)

@@ -61,8 +61,12 @@ def test_diffusion_conserves_and_keeps_the_adiabat(case) -> None:
 def test_the_force_pass_sums_the_diffusion_of_the_separate_routine(preset) -> None:
     """The hydro term sums the ell diffusion inside the force pass (0.83x the time of the two
     passes, Sedov 32^3); ``fortran/density.f90`` continuity_diffusion is the same sum alone:
-    the two rates are equal bit for bit, with standard and with generalised volumes (the
-    default preset's, X-weighted IAD tensor), and the forces are those of the pass without it."""
+    the two rates agree to rounding, with standard and with generalised volumes (the default
+    preset's, X-weighted IAD tensor), and the forces are those of the pass without it, bit
+    for bit. (Bit for bit the rates were equal too until the force pass took the pair's
+    kernel values from its gradients, saving two table lookups per pair: the compiler
+    contracts the sum W_a + W_b of the products W h^-d into a fused multiply-add in one loop
+    and not in the other, so the last bit of 14 of the 2,000 rates differs.)"""
     from pysph_iad import _core
     state = clustered_state(2000, seed=5)
     sph = {"preset": preset, "density": "continuity", "continuity_diffusion": 0.5,
@@ -84,8 +88,10 @@ def test_the_force_pass_sums_the_diffusion_of_the_separate_routine(preset) -> No
                                d.boxsize, d.periodic, geo.kernel.table, 0.5, geo.active(state.n),
                                rate)
     assert np.abs(rate).max() > 0
-    np.testing.assert_array_equal(state.drhodt, ref.drhodt + state.rho * rate)
-    np.testing.assert_array_equal(state.dudt, ref.dudt + q * rate)
+    scale = np.abs(state.rho * rate).max()
+    np.testing.assert_allclose(state.drhodt, ref.drhodt + state.rho * rate, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(state.dudt, ref.dudt + q * rate, rtol=0,
+                               atol=1e-13 * np.abs(q * rate).max())
     np.testing.assert_array_equal(state.acc, ref.acc)
 
 

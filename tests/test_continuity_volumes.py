@@ -75,6 +75,8 @@ def test_set_up_takes_the_generalised_summation() -> None:
     with Omega = 1 and writes it as the kernel sum; an integrator's evaluation keeps rho and
     computes rho_sum = m k/X at its h, so ln(rho/rho_sum) starts at zero."""
     st = lattice_state(3, 10, jitter=0.3, seed=9, vel_scale=0.1)
+    ref = st.copy()
+    solver(3, "iad0").compute(ref)          # the standard summation at these positions
     s = solver(3, "iad0", sph=CVOL)
     s.compute(st)
     assert np.all(st.omega == 1.0) and np.array_equal(st.rho_sum, st.rho)
@@ -84,9 +86,21 @@ def test_set_up_takes_the_generalised_summation() -> None:
     st.vel_pred[:] = st.vel
     st.u_pred[:] = st.u
     s.compute(st, predicted=True)
-    assert np.allclose(st.h, s.eta * (st.mass / st.rho) ** (1 / 3), rtol=1e-14)
+    # h from the count (continuity_h 'auto' -> 'count': the mass-weighted summation solve,
+    # where the set-up's came from the X-weighted one), to the solve's tolerance; rho_sum = m
+    # k/X at that h is the set-up's generalised rho to a few per cent on this jittered lattice
+    order = lambda x: np.argsort(x.ids, kind="stable")  # noqa: E731
+    assert np.allclose(st.h[order(st)], ref.h[order(ref)], rtol=1e-4)
+    assert np.allclose(st.rho_sum, st.rho, rtol=0.1)
+    by_rho = solver(3, "iad0", sph={**CVOL, "continuity_h": "density"})
+    again = lattice_state(3, 10, jitter=0.3, seed=9, vel_scale=0.1)
+    by_rho.compute(again)
+    again.vel_pred[:] = again.vel
+    again.u_pred[:] = again.u
+    by_rho.compute(again, predicted=True)
+    assert np.allclose(again.h, by_rho.eta * (again.mass / again.rho) ** (1 / 3), rtol=1e-14)
     # the solve stops within h_tol of its fixed point: the sum at that h agrees to its tolerance
-    assert np.allclose(st.rho_sum, st.rho, rtol=1e-3)
+    assert np.allclose(again.rho_sum, again.rho, rtol=1e-3)
     assert np.array_equal(np.sort(st.volume_x), np.sort(x))     # X is a particle constant
 
 

@@ -31,7 +31,13 @@ def test_force_evaluation_copies_nothing(capfd, scheme, case) -> None:
     elif case == "lattice2d":
         state, s = lattice_state(2, 24, jitter=0.3, seed=4, nb=30, vel_scale=0.3), solver(2, scheme, nb=30)
     else:
-        state, s = clustered_state(1000, seed=5), solver(3, scheme, periodic=False, nb=50)
+        # the count ceiling off: on this core of 1e4 contrast with unit random velocities
+        # the particles around the core it lowers (their kernels' edge in the core) heat, then
+        # cool, at 1e6 per unit time, and the iad0 step (twice the uncapped one) drives two of
+        # them below u = 0 (README "Time to solution", the ceiling's limits); this test is
+        # about the copies f2py would make, which the ceiling's path shares
+        state, s = clustered_state(1000, seed=5), solver(3, scheme, periodic=False, nb=50,
+                                                         sph={"nb_ceiling": 0.0})
     capfd.readouterr()
     report = s.compute(state)
     state.dt = report.dt

@@ -50,9 +50,11 @@ def test_clustered_open_lists_equal_brute_force_over_1e4_contrast() -> None:
 @pytest.mark.parametrize("ndim", [2, 3])
 def test_h_solves_the_density_relation(ndim: int) -> None:
     state = clustered_state(2000, seed=5) if ndim == 3 else lattice_state(2, 50, jitter=0.4, nb=40)
-    # the relation itself, so without the count floor (a few random-cluster particles solve it
-    # with fewer than nb/4 neighbours; tests/test_bounds.py tests the floor)
-    s = solver(ndim, periodic=(ndim == 2), nb=40, sph={"h_tol": 1e-8, "nb_floor": 0.0})
+    # the relation itself, so without the count floor and ceiling (a few random-cluster
+    # particles solve it with fewer than nb/4 neighbours, those at the core's edge with more
+    # than 2 nb; tests/test_bounds.py tests both bounds)
+    s = solver(ndim, periodic=(ndim == 2), nb=40, sph={"h_tol": 1e-8, "nb_floor": 0.0,
+                                                       "nb_ceiling": 0.0})
     lists_of(s, state)
     h_expected = s.eta * (state.mass / state.rho) ** (1.0 / ndim)
     assert np.allclose(state.h, h_expected, rtol=1e-6)

@@ -51,7 +51,10 @@ def test_iad0_is_not_less_accurate_than_std() -> None:
 
 @pytest.mark.parametrize("scheme", ["std", "iad0_vector"])
 def test_sedov_2d_conserves_energy_and_converges(scheme: str) -> None:
+    """48^2 to 96^2 (with the neighbour-count ceiling, measured: std 0.0672, 0.0670 at 72^2,
+    0.0513; iad0_vector 0.0625, 0.0555, 0.0411; std without the ceiling 0.0723, 0.0696 at
+    48^2, 72^2: std's plateau from 48^2 to 72^2 is why the pair is 48^2 and 96^2)."""
     coarse = sedov_result(48, scheme, ndim=2, nb=50.0)
-    fine = sedov_result(72, scheme, ndim=2, nb=50.0)
+    fine = sedov_result(96, scheme, ndim=2, nb=50.0)
     assert fine["energy_drift"] < 1e-3 and coarse["energy_drift"] < 1e-3
-    assert fine["l1_density"] < 0.97 * coarse["l1_density"]
+    assert fine["l1_density"] < 0.9 * coarse["l1_density"]

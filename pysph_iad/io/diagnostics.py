@@ -25,29 +25,30 @@ BOUND_COLUMNS = COLUMNS[-9:-2]
 WORK_COLUMNS = COLUMNS[-2:]
 
 
-def energies(state: ParticleState) -> dict[str, float]:
-    """E_kin, E_int, E_pot and their sum (what the energy guard checks every step)."""
-    m = state.mass
-    e_kin = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", state.vel, state.vel)))
-    e_int = float(np.sum(m * state.u))
-    e_pot = 0.5 * float(np.sum(m * state.phi))   # zero unless self-gravity is on
-    return {"e_kin": e_kin, "e_int": e_int, "e_pot": e_pot, "e_tot": e_kin + e_int + e_pot}
-
-
-def conserved(state: ParticleState) -> dict[str, float]:
-    """The energies, linear and angular momentum and the centre of mass (a diagnostics row)."""
-    m = state.mass
-    e = energies(state)
-    x, v = state.pos, state.vel
-    # einsum, not BLAS (whose threads only cost at this size) nor np.cross (slow for (n, 3))
-    p = np.einsum("i,ij->j", m, v)
-    mx = m[:, None] * x
-    mxv = np.einsum("ij,ik->jk", mx, v)          # sum m x_j v_k
-    l = np.array([mxv[1, 2] - mxv[2, 1], mxv[2, 0] - mxv[0, 2], mxv[0, 1] - mxv[1, 0]])
-    com = mx.sum(axis=0) / m.sum()
-    return {**e,
-            "px": p[0], "py": p[1], "pz": p[2], "lx": l[0], "ly": l[1], "lz": l[2],
+def conserved(state: ParticleState, open_: np.ndarray | None = None) -> dict[str, float]:
+    """The energies, linear and angular momentum and the centre of mass (a diagnostics row),
+    in one serial pass (fortran sph_sums: the same for any thread count). ``open_`` (int8 per
+    particle, block steps): the particles inside their step count with their predicted v and
+    u at the current time (``pysph_iad.blocksteps.open_steps``), with no copy of the state."""
+    from pysph_iad import _core
+    if open_ is None:
+        open_ = np.zeros(state.n, dtype=np.int8)
+    vel_pred = state.vel_pred if state.has("vel_pred") else state.vel
+    u_pred = state.u_pred if state.has("u_pred") else state.u
+    s = np.empty(13)
+    _core.state_sums(state.mass, state.pos.T, state.vel.T, vel_pred.T, state.u, u_pred,
+                     state.phi, open_, s)
+    e_kin, e_int, e_pot = float(s[0]), float(s[1]), float(s[2])
+    com = s[9:12] / s[12]
+    return {"e_kin": e_kin, "e_int": e_int, "e_pot": e_pot, "e_tot": e_kin + e_int + e_pot,
+            "px": s[3], "py": s[4], "pz": s[5], "lx": s[6], "ly": s[7], "lz": s[8],
             "com_x": com[0], "com_y": com[1], "com_z": com[2]}
+
+
+def energies(state: ParticleState, open_: np.ndarray | None = None) -> dict[str, float]:
+    """E_kin, E_int, E_pot and their sum (what the energy guard checks every step)."""
+    c = conserved(state, open_)
+    return {k: c[k] for k in ("e_kin", "e_int", "e_pot", "e_tot")}
 
 
 class SeriesFile:
@@ -83,9 +84,11 @@ class DiagnosticsFile(SeriesFile):
         super().__init__(path, COLUMNS, restart_step)
 
     def append(self, state: ParticleState, dt: float, criterion: str, n_fallback: int, wall: float,
-               bounds: dict[str, int] | None = None, e_work: float = 0.0) -> dict[str, float]:
+               bounds: dict[str, int] | None = None, e_work: float = 0.0,
+               sums: dict[str, float] | None = None) -> dict[str, float]:
+        """One row; ``sums``: the state's :func:`conserved` figures if the caller has them."""
         row: dict[str, object] = {"step": state.step, "time": state.time, "dt": dt, "dt_criterion": criterion}
-        row.update(conserved(state))
+        row.update(sums if sums is not None else conserved(state))
         nn = state.nneigh
         row.update(nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()), nneigh_max=int(nn.max()),
                    iad_fallback=n_fallback, wall=wall)

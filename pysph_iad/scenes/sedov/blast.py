@@ -41,7 +41,13 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
     centre = 0.5 * (lo + hi)
     r = np.linalg.norm(pos[:, :ndim] - centre[:ndim], axis=1)
     r_dep = p.r_deposit if p.r_deposit > 0 else 2.0 * h[0]
-    if p.deposit == "kernel":
+    if p.deposit == "phantom":
+        # Phantom's setup_sedov: u_i = E W(r_i, h_s) / h_s^3 with the M4 kernel, h_s = 2 hfact
+        # dx (hfact = 1.2), renormalised below so that sum m u = E exactly
+        r_dep = 2.0 * (2.0 * 1.2 * spacing)
+        kernel = Kernel.build("m4", 3.0, ndim, 2001)
+        weight, _ = kernel.interpolate(2.0 * r / r_dep)
+    elif p.deposit == "kernel":
         kernel = Kernel.build(cfg.sph.kernel, cfg.sph.kernel_index, ndim, 2001)
         weight, _ = kernel.interpolate(2.0 * r / r_dep)
     else:

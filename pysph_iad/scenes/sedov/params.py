@@ -18,8 +18,12 @@ class SedovParams:
     e_blast: float = param(1.0, doc="Energy of the explosion.", units="code energy",
                            min=0, min_exclusive=True)
     p_ambient: float = param(1e-5, doc="Ambient pressure.", units="code pressure", min=0)
-    deposit: str = param("kernel", doc="How the blast energy is spread: weighted by the kernel "
-                         "or by a gaussian.", choices=("kernel", "gaussian"))
+    deposit: str = param("kernel", doc="How the blast energy is spread: weighted by the run's "
+                         "kernel or by a gaussian over r_deposit, or 'phantom': Phantom's "
+                         "setup_sedov profile, u proportional to the M4 kernel W(r, h_s) with h_s "
+                         "= 2.4 lattice spacings (2 hfact dx, hfact = 1.2), so over r < 4.8 "
+                         "spacings at every resolution (r_deposit unused).",
+                         choices=("kernel", "gaussian", "phantom"))
     r_deposit: float = param(0.0, doc="Radius over which the energy is deposited (0: two "
                              "smoothing lengths of the central particle).", units="code length",
                              min=0)
