@@ -18,8 +18,7 @@
 module sph_density
   !$ use omp_lib
   use sph_kinds, only: dp
-  use sph_kernels, only: kernel_lookup
-  use sph_tree, only: tree_gather, min_image
+  use sph_tree, only: tree_gather
   implicit none
   private
   public :: density_h, density_at_h, continuity_diffusion
@@ -31,6 +30,10 @@ module sph_density
   real(dp), parameter :: floor_reach = 3.0_dp
 
 contains
+
+  ! the table look-up and the minimum image, compiled into this module so that they inline
+  include 'kernel_lookup.f90'
+  include 'min_image.f90'
 
   ! the pair geometry (sph_gradient's pair_geometry), compiled into this module
   include 'gradient.f90'

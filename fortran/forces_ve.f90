@@ -23,13 +23,15 @@
 module sph_forces_ve
   !$ use omp_lib
   use sph_kinds, only: dp, SCHEME_STD
-  use sph_kernels, only: kernel_lookup
-  use sph_tree, only: min_image
   implicit none
   private
   public :: hydro_forces_ve
 
 contains
+
+  ! the table look-up and the minimum image, compiled into this module so that they inline
+  include 'kernel_lookup.f90'
+  include 'min_image.f90'
 
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
   include 'gradient.f90'

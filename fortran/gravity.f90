@@ -65,8 +65,7 @@
 ! the near lists of the k-d groups long), so the octree stays the default (&gravity tree).
 module sph_gravity
   use sph_kinds, only: dp, pi
-  use sph_kernels, only: kernel_shape, kernel_lookup, simpson_weight
-  use sph_tree, only: min_image
+  use sph_kernels, only: kernel_shape, simpson_weight
   implicit none
   private
   public :: grav_build_table, grav_lookup, grav_tree, grav_kdtree, grav_direct, grav_correction
@@ -98,6 +97,10 @@ module sph_gravity
   end type group_work
 
 contains
+
+  ! the table look-up and the minimum image, compiled into this module so that they inline
+  include 'kernel_lookup.f90'
+  include 'min_image.f90'
 
   !> Positions, masses and h in the walk's particle order (node ranges then index them directly).
   pure subroutine gather_ordered(n, order, pos, mass, h, xs, ms, hs)

@@ -20,13 +20,15 @@
 module sph_iad
   !$ use omp_lib
   use sph_kinds, only: dp, pi, SCHEME_STD, SCHEME_IAD0_VECTOR, SCHEME_HYBRID
-  use sph_kernels, only: kernel_lookup
-  use sph_tree, only: min_image
   implicit none
   private
   public :: iad_matrix, sym_eigen_extremes
 
 contains
+
+  ! the table look-up and the minimum image, compiled into this module so that they inline
+  include 'kernel_lookup.f90'
+  include 'min_image.f90'
 
   ! sph_neighbours' filter_pair, compiled into this module so that the IAD0 loop inlines it
   include 'filter_pair.f90'

@@ -128,24 +128,6 @@ contains
     tab(3:4, ntab) = 0.0_dp
   end subroutine kernel_build_table
 
-  !> Linear interpolation in the table at v (0 beyond the support).
-  pure subroutine kernel_lookup(v, ntab, tab, w, dw)
-    real(dp), intent(in) :: v
-    integer, intent(in) :: ntab
-    real(dp), intent(in) :: tab(4, ntab)
-    real(dp), intent(out) :: w, dw
-    real(dp) :: x, frac
-    integer :: i
-    x = v*0.5_dp*real(ntab - 1, dp)
-    i = int(x)
-    if (i >= ntab - 1) then
-      w = 0.0_dp
-      dw = 0.0_dp
-      return
-    end if
-    frac = x - real(i, dp)
-    w = tab(1, i + 1) + frac*tab(3, i + 1)
-    dw = tab(2, i + 1) + frac*tab(4, i + 1)
-  end subroutine kernel_lookup
+  include 'kernel_lookup.f90'
 
 end module sph_kernels
