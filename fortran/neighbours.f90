@@ -92,20 +92,33 @@ contains
     integer, intent(inout) :: nlist(nl), nnb(n)
     integer, intent(out) :: novf
     integer, allocatable :: leaves(:), cand(:), hit(:)
-    real(dp), allocatable :: r2s(:), px(:), py(:), pz(:)
+    real(dp), allocatable :: r2s(:), px(:), py(:), pz(:), cen(:, :), half(:, :), hm2(:), exlim(:, :)
     integer :: a, b, b0, j, m, i, c, lf, nleaf, ccap, ncand, cnt, capa, k
     integer(8) :: off
     real(dp) :: x(3), xs(3), dx(3), r2, ra2, reach, d, g, gap2
     logical :: exact, any_active
     integer :: nmask
 
-    allocate (leaves(nnode), r2s(n), px(n), py(n), pz(n))
+    allocate (leaves(nnode), r2s(n), px(n), py(n), pz(n), cen(3, nnode), half(3, nnode), &
+              hm2(nnode), exlim(3, nnode))
     nleaf = 0
     do i = 1, nnode
       if (node_child(1, i) == 0) then
         nleaf = nleaf + 1
         leaves(nleaf) = i
       end if
+      ! per node, once: its centre, half widths, (2 slack hmax)^2, and per periodic axis the
+      ! reach^2 from which one image cannot serve the whole leaf (reach + half >= L/2)
+      cen(:, i) = 0.5_dp*(node_lo(:, i) + node_hi(:, i))
+      half(:, i) = 0.5_dp*(node_hi(:, i) - node_lo(:, i))
+      hm2(i) = (2.0_dp*slack*node_hmax(i))**2
+      do k = 1, 3
+        if (0.5_dp*boxsize(k) - half(k, i) > 0.0_dp) then
+          exlim(k, i) = (0.5_dp*boxsize(k) - half(k, i))**2
+        else
+          exlim(k, i) = -1.0_dp
+        end if
+      end do
     end do
     r2s = (2.0_dp*slack*h)**2
     px = pos(1, :)
@@ -117,7 +130,8 @@ contains
     !$omp private(cand, hit, a, b, b0, j, m, i, c, lf, ccap, ncand, cnt, capa, k, off, x, &
     !$omp         xs, dx, r2, ra2, reach, d, g, gap2, exact, any_active) &
     !$omp shared(n, nnode, node_lo, node_hi, node_start, node_end, node_child, node_hmax, boxsize, &
-    !$omp        periodic, slack, noff, nnb, nlist, leaves, nleaf, r2s, px, py, pz, mask) &
+    !$omp        periodic, slack, noff, nnb, nlist, leaves, nleaf, r2s, px, py, pz, mask, cen, &
+    !$omp        half, hm2, exlim) &
     !$omp reduction(+:novf)
     ccap = 256
     allocate (cand(ccap), hit(chunk))
@@ -150,10 +164,10 @@ contains
           ! image of this particle nearest leaf j's centre, and its distance to the leaf box
           exact = .false.
           gap2 = 0.0_dp
-          reach = max(ra2, (2.0_dp*slack*node_hmax(j))**2)
+          reach = max(ra2, hm2(j))
           do k = 1, 3
             xs(k) = x(k)
-            d = x(k) - 0.5_dp*(node_lo(k, j) + node_hi(k, j))
+            d = x(k) - cen(k, j)
             if (periodic(k) /= 0) then
               if (d > 0.5_dp*boxsize(k)) then
                 d = d - boxsize(k)
@@ -163,10 +177,9 @@ contains
                 xs(k) = x(k) + boxsize(k)
               end if
               ! one image serves the whole leaf only if reach + half the leaf < L/2
-              if (sqrt(reach) + 0.5_dp*(node_hi(k, j) - node_lo(k, j)) >= 0.5_dp*boxsize(k)) &
-                exact = .true.
+              if (reach >= exlim(k, j)) exact = .true.
             end if
-            g = abs(d) - 0.5_dp*(node_hi(k, j) - node_lo(k, j))
+            g = abs(d) - half(k, j)
             if (g > 0.0_dp) gap2 = gap2 + g*g
           end do
           if (gap2 >= reach) cycle
@@ -207,7 +220,7 @@ contains
     !$omp end do
     deallocate (cand, hit)
     !$omp end parallel
-    deallocate (leaves, r2s, px, py, pz)
+    deallocate (leaves, r2s, px, py, pz, cen, half, hm2, exlim)
   end subroutine build_lists
 
   ! filter_pair (public): one pair's step of the filter, included in sph_iad too (inlining)
