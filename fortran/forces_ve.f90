@@ -60,7 +60,7 @@ contains
     real(dp), intent(inout) :: acc(3, n), dudt(n), mumax(n), vsig(n), drhodt(n)
     real(dp), intent(in) :: alphas(n), xv(n), amin, amax, kappa, rho_sum(n), qd(n)
     real(dp), intent(inout) :: rate(n)
-    real(dp), allocatable :: prho2(:), hinv(:), hnorm(:), ell(:)
+    real(dp), allocatable :: prho2(:), hinv(:), hnorm(:), ell(:), qx(:)
     integer :: a, b
     integer(8) :: k
     real(dp) :: xa(3), vxa(3), ha, hainv, pa, dx(3), dv(3), r2, r
@@ -68,24 +68,27 @@ contains
     real(dp) :: hda, fpa, fpb, aab, bab, vsa, wab, dra
     integer :: ia
     real(dp) :: ma, mainv, xainv, rhoa, at, sig, rw, ramp
-    real(dp) :: sd, ella, qa, wan, wbn
-    logical :: std, diffuse
+    real(dp) :: sd, ella, qa, wan, wbn, pax, xam, d1, d2, d3, dinv
+    logical :: std, diffuse, crossed
 
     std = (scheme == SCHEME_STD)
     diffuse = (kappa > 0.0_dp)
     ramp = 0.0_dp
     if (amax > amin) ramp = 1.0_dp/(amax - amin)
-    allocate (prho2(n), hinv(n), hnorm(n), ell(merge(n, 1, diffuse)))
+    ! crossed weights everywhere (amax < 0: the pair's s is 1 whatever its Atwood number):
+    ! fpa = m_a P~_a X_b/X_a and fpb = (m_b^2 P~_b/X_b) X_a/m_a from per-particle factors
+    crossed = (amax < 0.0_dp)
+    allocate (prho2(n), hinv(n), hnorm(n), ell(merge(n, 1, diffuse)), qx(merge(n, 1, crossed)))
     if (.not. diffuse) ell = 0.0_dp
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm, &
     !$omp        xv, amin, amax, ramp, alphas, beta_scaled, radial, vsig, nact, act, drhodt, &
-    !$omp        diffuse, kappa, rho_sum, ell, qd, rate) &
+    !$omp        diffuse, kappa, rho_sum, ell, qd, rate, crossed, qx) &
     !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
     !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb, &
     !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra, &
-    !$omp         sd, ella, qa, wan, wbn)
+    !$omp         sd, ella, qa, wan, wbn, pax, xam, d1, d2, d3, dinv)
     !$omp do schedule(static)
     do a = 1, n
       prho2(a) = pres(a)/(omega(a)*rho(a)*rho(a))
@@ -93,6 +96,7 @@ contains
       hinv(a) = 1.0_dp/h(a)
       hnorm(a) = hinv(a)**ndim
       if (diffuse) ell(a) = log(rho(a)/rho_sum(a))
+      if (crossed) qx(a) = mass(a)*mass(a)*prho2(a)/xv(a)
     end do
     !$omp end do
     !$omp do schedule(dynamic, 64)
@@ -113,6 +117,8 @@ contains
       ma = mass(a)
       mainv = 1.0_dp/ma
       xainv = 1.0_dp/xv(a)
+      pax = ma*pa*xainv
+      xam = xv(a)*mainv
       rhoa = rho(a)
       sd = 0.0_dp
       ella = 0.0_dp
@@ -145,6 +151,11 @@ contains
         gbar = 0.5_dp*(ga + gb)
         if (radial /= 0 .and. piab > 0.0_dp) gbar = ((dx(1)*gbar(1) + dx(2)*gbar(2) + dx(3)*gbar(3))/r2)*dx
         ! pair weight r = (X_b/X_a)^s, s from the pair's Atwood number
+        if (crossed) then
+          ! s = 1 for every pair: r = X_b/X_a with the per-particle factors, no division
+          fpa = pax*xv(b)
+          fpb = qx(b)*xam
+        else
         at = abs(rhoa - rho(b))/(rhoa + rho(b))
         if (at < amin) then
           fpa = ma*pa
@@ -158,6 +169,7 @@ contains
           end if
           fpa = ma*pa*rw
           fpb = mass(b)*mass(b)*mainv*prho2(b)/rw
+        end if
         end if
         acca = acca - (fpa*ga + fpb*gb + mass(b)*piab*gbar)
         dra = dra + xv(b)*(dv(1)*ga(1) + dv(2)*ga(2) + dv(3)*ga(3))
@@ -176,7 +188,7 @@ contains
     end do
     !$omp end do
     !$omp end parallel
-    deallocate (prho2, hinv, hnorm, ell)
+    deallocate (prho2, hinv, hnorm, ell, qx)
   end subroutine hydro_forces_ve
 
 end module sph_forces_ve
