@@ -23,7 +23,12 @@ from pysph_iad.kernels import Kernel
 from pysph_iad.state import ParticleState
 
 LEAFSIZE = 16
-SLACK = 1.06
+#: the superset lists' reach over 2 max(h_a, h_b) of the last h, for the h solve: the h a
+#: substep starts from is drifted with the particle's density rate, so it rarely grows past
+#: 3% (Sedov 32^3 on block steps: never; 24^3 on global steps: 1-2 exact re-walks over ~100
+#: steps); 1.06 gave 19% more candidate pairs than exact lists to walk, solve and filter,
+#: 1.03 9% (0.95x the CPU time of the 32^3 Sedov, 20 MB less)
+SLACK = 1.03
 
 
 @dataclass(frozen=True)
