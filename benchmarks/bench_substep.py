@@ -45,7 +45,7 @@ def real_state(nside: int, preset: str, t: float, threads: int, halo: str, depos
     text = text.replace("nside = 32", f"nside = {nside}").replace(
         "preset = 'continuity_ve'", f"preset = '{preset}'").replace("t_end = 0.1", f"t_end = {t}")
     text = text.replace("  dt_snap = 0.02", f"  dt_snap = {t}\n  plots = .false.").replace(
-        "deposit = 'kernel'", f"deposit = '{deposit}'")
+        "deposit = 'phantom'", f"deposit = '{deposit}'")
     cfg = config_from_text(text, f"<sedov {nside}>", overrides={"timestep": {"halo": halo}})
     set_threads(threads)
     r = Run(cfg, Path(tempfile.mkdtemp(prefix="bench_substep_")), quiet=True)

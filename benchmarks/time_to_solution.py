@@ -1,143 +1,418 @@
-"""Time to solution: Sedov 3D to t = 0.1 with individual (block) and global time steps, and
-optionally Phantom's sedov run in a scratch folder, one after the other.
+"""Time to solution: the Sedov blast (3D) to t = 0.1, pysph_iad against Phantom (and
+optionally SWIFT) on the same work, one run after the other.
 
-    .venv/bin/python benchmarks/time_to_solution.py [--sizes 32,64] [--threads 2]
-        [--density summation|continuity] [--phantom /tmp/phantom/run32]
-        # --phantom: a folder holding phantom and its sedov.in
+    .venv/bin/python benchmarks/time_to_solution.py --phantom /path/to/phantom_build
+        [--swift /path/to/swift] [--sizes 24,32,48,64] [--runs default,paper,std]
+        [--threads 2] [--repeat K] [--json PATH] [--plot PATH] [--no-ours]
+    .venv/bin/python benchmarks/time_to_solution.py --from-json benchmarks/results/time_to_solution.json
+        [--plot examples/time_to_solution.png]      # only redraws the chart
 
-Prints, per size and mode: wall time, steps (substeps for block steps), particle updates (the
-number of single-particle force evaluations: N per global step, the active count per
-substep), L1 density error within 1.5 shock radii (the scene's ``measure``), the shock-radius
-error and max |dE|/E0 over the run; then the ratios against global steps in the same run, and
-against Phantom's wall and CPU time when ``--phantom`` is given (a folder where
-``phantomsetup sedov`` has been run once: each measurement re-runs it for the initial dump,
-then ``phantom sedov.in``). On a shared machine the CPU time is the steadier figure.
+"The same work" means: the same cubic lattice of nside^3 equal-mass particles in the periodic
+box [-0.5, 0.5]^3, the same initial condition (rho0 = 1, E = 1 spread as Phantom's setup_sedov
+does, an M4 kernel profile over r < 4.8 spacings, which our ``&sedov deposit = 'phantom'``
+reproduces), the same end time t = 0.1, on the same machine with the same thread count, the
+codes run one after the other (never side by side).
 
-The n = 3/2 polytrope and the merger (self-gravity, the merger's braking) are measured by
-``benchmarks/time_to_solution_gravity.py``.
+Our runs start from the shipped ``inputs/sedov.nml`` (its text, with nside set; it ships
+deposit = 'phantom', dt_snap = 0.02 kept, plots off), in three configurations (``--runs``):
+``default`` as shipped (preset 'continuity_ve', scheme iad0), ``paper`` (preset 'paper': the
+paper's iad0) and ``std`` (scheme 'std' at preset 'paper').
+
+The peers are not part of this repository and this script never builds them: the user builds
+them from their public sources in a scratch folder outside the repository and passes
+``--phantom DIR`` (a folder holding ``phantom`` and ``phantomsetup`` built with
+``SETUP=sedov``) and ``--swift PATH`` (a SWIFT binary built with ``--with-hydro=sphenix
+--disable-mpi --with-kernel=cubic-spline``). Each size gets fresh run folders in a temporary
+directory. The peers run at their own settings: Phantom at its sedov defaults (``sedov.setup``
+with the lattice size, cubic lattice, then ``phantomsetup sedov``: M4 kernel, hfact 1.2,
+Cullen-Dehnen viscosity switch, conductivity alphau = 1, individual time steps, dtmax 0.005),
+timed as ``./phantom sedov.in``; SWIFT from our initial state written as its HDF5 initial
+conditions (SPHENIX, cubic spline, 48 neighbours, CFL 0.1, the parameters of its
+SedovBlast_3D example with dt_max 5e-3), timed as ``swift --hydro --limiter --threads=N``.
+
+Measured per run: wall (perf_counter) and CPU seconds (process_time for ours, RUSAGE_CHILDREN
+for the peers), steps (our substeps), particle updates (single-particle force evaluations;
+Phantom: the particles moved per step, SWIFT: its gas updates), and, all with OUR metric
+(``pysph_iad.scenes.sedov.measure``, the peers' outputs put into a ParticleState with their own
+density and pressure): the L1 density error within 1.5 shock radii, the shock-radius error,
+max |dE|/E0 at the outputs (multiples of 0.02) and over every row of the energy series, the
+largest neighbour count (ours only), the median P/P_exact of the particles inside 0.5 R_shock
+and the hot-centre entropy ratio (``hot_centre_entropy``). Then the ratios of each of ours to
+Phantom (and SWIFT) measured in the same repetition. ``--json`` stores every row with the
+machine (processor, cpu count, load averages before and after each run), the date and the git
+commit; ``--plot`` draws L1 against wall time (log-log), one line per code and preset.
+On a shared machine the CPU time is the steadier figure.
 """
 from __future__ import annotations
 
 import argparse
-import resource
+import contextlib
+import datetime
+import io
+import json
+import os
+import platform
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from sedov_runs import sedov_text  # noqa: E402
+import peers  # noqa: E402
+from peers import PeerRun, PeerSnapshot  # noqa: E402
 
-from pysph_iad.driver import run  # noqa: E402
-from pysph_iad.io.diagnostics import read_diagnostics  # noqa: E402
-from pysph_iad.loader import config_from_text  # noqa: E402
-from pysph_iad.scenes.sedov import measure  # noqa: E402
+if TYPE_CHECKING:
+    from pysph_iad.config import Config
+    from pysph_iad.state import ParticleState
 
+NAMELIST = ROOT / "inputs" / "sedov.nml"
+DEFAULT_JSON = ROOT / "benchmarks" / "results" / "time_to_solution.json"
+DEFAULT_PLOT = ROOT / "examples" / "time_to_solution.png"
 
-#: the time-step criterion of the block-step runs (README "Time to solution"): the per-pair
-#: signal velocity at Phantom's Courant factor 0.3, with the acceleration criterion at 0.1,
-#: which holds the explosion's first steps (where the energy error is made) and binds almost
-#: nowhere else (global steps at 32^3: 149 against 147 with 0.25)
-CRITERION = {"courant": 0.3, "force": 0.1}
-
-
-def sedov(nside: int, individual: bool, threads: int, scheme: str = "iad0",
-          courant: float = CRITERION["courant"], force: float = CRITERION["force"],
-          density: str = "summation", preset: str = "paper") -> dict:
-    text = sedov_text(nside, scheme, preset=preset).replace("  courant = 0.2", f"  courant = {courant}").replace(
-        "  force = 0.25", f"  force = {force}").replace(
-        "  signal = 'particle'\n  individual = .false.",
-        f"  signal = 'pair'\n  individual = {'.true.' if individual else '.false.'}")
-    if density != "summation":
-        text = text.replace(f"  scheme = '{scheme}'", f"  scheme = '{scheme}'\n  density = '{density}'")
-        assert f"density = '{density}'" in text
-    # outputs (block ends: every particle synchronised) as shipped, every 0.02
-    text = text.replace("  dt_snap = 0.05", "  dt_snap = 0.02")
-    cfg = config_from_text(text, f"<sedov {nside}>")
-    out = Path(tempfile.mkdtemp(prefix=f"tts_{nside}_{individual}_"))
-    t0, c0 = time.perf_counter(), time.process_time()
-    res = run(cfg, output_dir=out, quiet=True, threads=threads)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    m = measure(cfg, res.state)
-    diag = read_diagnostics(out / "diagnostics.csv")
-    e = diag["e_tot"]
-    # the energy where every particle is synchronised (the outputs: block ends), and over
-    # every substep (a particle inside its step counts with its predicted v and u there)
-    sync = np.abs(diag["time"] / cfg.dt_snap - np.round(diag["time"] / cfg.dt_snap)) < 1e-9
-    return {"dE_sync": float(np.max(np.abs(e[sync] - e[0])) / abs(e[0])),"nside": nside, "mode": "individual" if individual else "global", "wall": wall,
-            "steps": res.steps, "updates": res.updates, "l1": m["l1_density"],
-            "rs_err": m.get("shock_radius_error", float("nan")),
-            "dE": float(np.max(np.abs(e - e[0])) / abs(e[0])), "t_eval": res.t_eval,
-            "t_book": res.t_book, "cpu": cpu}
+#: our configurations: the text replacements on the shipped namelist (beyond the common ones)
+RUNS: dict[str, tuple[tuple[str, str], ...]] = {
+    "default": (),
+    "paper": (("preset = 'continuity_ve'", "preset = 'paper'"),),
+    "std": (("preset = 'continuity_ve'", "preset = 'paper'"), ("scheme = 'iad0'", "scheme = 'std'")),
+}
+#: the entropy of the initially hottest particles: how many
+HOT_COUNT = 20
 
 
-def phantom(folder: Path, threads: int) -> tuple[float, float]:
-    """Phantom's sedov run in ``folder`` (its dumps removed first): its wall and CPU time."""
-    for old in folder.glob("sedov_0*"):
-        if old.name != "sedov_00000.tmp":     # phantomsetup's initial dump, which it reads
-            old.unlink()
-    for old in folder.glob("sedov*.ev"):
-        old.unlink()
-    env = {"OMP_NUM_THREADS": str(threads), "PATH": "/usr/bin:/bin"}
-    subprocess.run(["./phantomsetup", "sedov"], cwd=folder, env=env, capture_output=True, check=True)
-    t0 = time.perf_counter()
-    c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    p = subprocess.run(["./phantom", "sedov.in"], cwd=folder, env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
-    if p.returncode != 0 or "Total wall time" not in p.stdout:
-        raise RuntimeError(f"phantom failed in {folder}:\n{p.stdout[-2000:]}{p.stderr[-2000:]}")
-    return wall, cpu
+# --- one measurement ---------------------------------------------------------------------------
+
+@dataclass
+class Row:
+    """One timed run and its figures (None: not available for that code)."""
+    code: str                 # 'pysph_iad', 'phantom', 'swift'
+    preset: str               # our configuration ('' for the peers)
+    nside: int
+    repeat: int
+    wall: float
+    cpu: float
+    steps: int | None
+    updates: int | None
+    l1: float
+    rs_err: float
+    de_out: float | None      # max |dE|/E0 at the outputs
+    de_all: float | None      # ... over every row of the energy series
+    nn_max: float | None
+    p_ratio: float            # median P/P_exact inside 0.5 R_shock
+    s_hot: float              # hot-centre entropy ratio
+    load_before: list[float] = field(default_factory=list)
+    load_after: list[float] = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        return f"{self.code}/{self.preset}" if self.preset else self.code
+
+
+def _replace_once(text: str, old: str, new: str) -> str:
+    if text.count(old) != 1:
+        raise SystemExit(f"{NAMELIST}: expected exactly one '{old}' (found {text.count(old)}); "
+                         "the benchmark edits the shipped namelist's text")
+    return text.replace(old, new)
+
+
+def namelist_text(nside: int, run: str) -> str:
+    """The shipped Sedov namelist at nside^3 with Phantom's deposit, plots off, ``run``'s keys."""
+    text = NAMELIST.read_text()
+    text = _replace_once(text, "nside = 32", f"nside = {nside}")
+    if "deposit = 'phantom'" not in text:      # the shipped namelist's own, checked
+        raise SystemExit("time_to_solution: inputs/sedov.nml no longer ships deposit = 'phantom' "
+                         "(Phantom's initial condition, the same work as the peers')")
+    text = _replace_once(text, "dt_snap = 0.02", "dt_snap = 0.02\n  plots = .false.")
+    for old, new in RUNS[run]:
+        text = _replace_once(text, old, new)
+    return text
+
+
+def config(nside: int, run: str = "default") -> Config:
+    from pysph_iad.loader import config_from_text
+    return config_from_text(namelist_text(nside, run), f"<sedov {run} {nside}^3>")
+
+
+def bubble(cfg: Config, start: ParticleState, state: ParticleState) -> tuple[float, float]:
+    """Median P/P_exact over the particles inside 0.5 R_shock, and the hot-centre entropy."""
+    from pysph_iad.reference.sedov_exact import SedovSolution
+    from pysph_iad.scenes.sedov.blast import hot_centre_entropy
+
+    gamma = cfg.eos.gamma
+    sol = SedovSolution(gamma, 3, rho0=cfg.scene.rho0, energy=cfg.scene.e_blast)
+    centre = 0.5 * (np.array(cfg.domain.box_lo) + np.array(cfg.domain.box_hi))
+    r = np.linalg.norm(state.pos - centre, axis=1)
+    inside = r < 0.5 * sol.shock_radius(state.time)
+    _, _, p_exact = sol.profile(r[inside], state.time)
+    p_ratio = float(np.median(state.pressure[inside] / p_exact))
+    s_hot = hot_centre_entropy(start, state, gamma, HOT_COUNT)["entropy_hot_ratio"]
+    return p_ratio, float(s_hot)
+
+
+def to_state(snap: PeerSnapshot) -> ParticleState:
+    """A peer's output as our ParticleState, with the peer's own rho and P."""
+    from pysph_iad.state import ParticleState
+    state = ParticleState(pos=snap.pos, vel=snap.vel, mass=snap.mass, u=snap.u, h=snap.h,
+                          ids=snap.ids, time=snap.time)
+    state.rho = snap.rho
+    state.pressure = snap.pressure
+    return state
+
+
+def figures(cfg: Config, start: ParticleState, end: ParticleState) -> dict[str, float]:
+    """L1, shock-radius error and the bubble figures of ``end`` (ParticleStates)."""
+    from pysph_iad.scenes.sedov import measure
+    if abs(end.time - cfg.run.t_end) > 1e-6:
+        raise RuntimeError(f"the last output is at t = {end.time:g}, not t_end = {cfg.run.t_end:g}")
+    m = measure(cfg, end)
+    p_ratio, s_hot = bubble(cfg, start, end)
+    return {"l1": m["l1_density"], "rs_err": m["shock_radius_error"], "p_ratio": p_ratio, "s_hot": s_hot}
+
+
+def measure_ours(nside: int, run: str, threads: int, repeat: int) -> Row:
+    from pysph_iad.driver import run as run_sph
+    from pysph_iad.io.diagnostics import read_diagnostics
+    from pysph_iad.io.snapshot import read_snapshot, snapshot_name
+
+    cfg = config(nside, run)
+    with tempfile.TemporaryDirectory(prefix=f"tts_{run}_{nside}_") as tmp:
+        out = Path(tmp)
+        load0 = os.getloadavg()
+        said = io.StringIO()
+        with contextlib.redirect_stdout(said):  # the scene's end-of-run report prints even when quiet
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = run_sph(cfg, output_dir=out, quiet=True, threads=threads)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        for line in said.getvalue().splitlines():
+            if line.strip() and not line.startswith("Sedov at t="):
+                print(f"  [{run} {nside}^3] {line}")
+        load1 = os.getloadavg()
+        diag = read_diagnostics(out / "diagnostics.csv")
+        start = read_snapshot(snapshot_name(out, cfg.output.prefix, 0))[0]
+        fig = figures(cfg, start, res.state)
+    de_out, de_all = peers.energy_errors(diag["time"], diag["e_tot"], cfg.dt_snap)
+    return Row(code="pysph_iad", preset=run, nside=nside, repeat=repeat, wall=wall, cpu=cpu,
+               steps=int(res.steps), updates=int(res.updates), de_out=de_out, de_all=de_all,
+               nn_max=float(np.max(diag["nneigh_max"])), load_before=list(load0),
+               load_after=list(load1), **fig)
+
+
+def peer_row(code: str, nside: int, repeat: int, done: PeerRun, start: PeerSnapshot,
+             end: PeerSnapshot, energy: tuple[np.ndarray, np.ndarray],
+             loads: tuple[tuple[float, ...], tuple[float, ...]]) -> Row:
+    cfg = config(nside)
+    de_out, de_all = peers.energy_errors(*energy, cfg.dt_snap)
+    return Row(code=code, preset="", nside=nside, repeat=repeat, wall=done.wall, cpu=done.cpu,
+               steps=done.steps, updates=done.updates, de_out=de_out, de_all=de_all, nn_max=None,
+               load_before=list(loads[0]), load_after=list(loads[1]),
+               **figures(cfg, to_state(start), to_state(end)))
+
+
+def measure_phantom(binaries: Path, nside: int, threads: int, repeat: int) -> Row:
+    cfg = config(nside)
+    with tempfile.TemporaryDirectory(prefix=f"tts_phantom_{nside}_") as tmp:
+        load0 = os.getloadavg()
+        done = peers.run_phantom(binaries, Path(tmp) / "run", nside, cfg.run.t_end, threads)
+        load1 = os.getloadavg()
+        start, end, energy = peers.phantom_outputs(done.folder)
+        return peer_row("phantom", nside, repeat, done, start, end, energy, (load0, load1))
+
+
+def measure_swift(binary: Path, nside: int, threads: int, repeat: int) -> Row:
+    from pysph_iad.scenes.sedov.blast import setup
+
+    cfg = config(nside)
+    with tempfile.TemporaryDirectory(prefix=f"tts_swift_{nside}_") as tmp:
+        folder = Path(tmp)
+        ic = setup(cfg)
+        peers.write_swift_ic(folder / "sedov.hdf5", ic.pos, ic.vel, ic.mass, ic.u, ic.ids,
+                             spacing=1.0 / nside)
+        load0 = os.getloadavg()
+        done = peers.run_swift(binary, folder, cfg.run.t_end, cfg.dt_snap, threads)
+        load1 = os.getloadavg()
+        start, end, energy = peers.swift_outputs(folder, cfg.run.t_end, cfg.dt_snap)
+        return peer_row("swift", nside, repeat, done, start, end, energy, (load0, load1))
+
+
+# --- printing -----------------------------------------------------------------------------------
+
+HEADER = (f"{'run':18s} {'N':>6s} {'wall s':>8s} {'cpu s':>8s} {'steps':>6s} {'updates':>10s} "
+          f"{'(xN)':>7s} {'L1':>7s} {'R_s err':>8s} {'|dE|/E0 out / all':>19s} {'nn max':>7s} "
+          f"{'P/P_ex':>7s} {'S_hot':>6s}")
+
+
+def _opt(value: float | int | None, fmt: str, width: int) -> str:
+    return f"{'-':>{width}s}" if value is None else f"{value:{width}{fmt}}"
+
+
+def row_line(r: Row) -> str:
+    n = r.nside ** 3
+    per_n = None if r.updates is None else r.updates / n
+    de = (f"{_opt(r.de_out, '.1e', 8)} / {_opt(r.de_all, '.1e', 8)}")
+    return (f"{r.label:18s} {str(r.nside) + '^3':>6s} {r.wall:8.1f} {r.cpu:8.1f} {_opt(r.steps, 'd', 6)} "
+            f"{_opt(r.updates, 'd', 10)} {_opt(per_n, '.1f', 7)} {r.l1:7.4f} {r.rs_err:8.2%} "
+            f"{de:>19s} {_opt(r.nn_max, '.0f', 7)} {r.p_ratio:7.3f} {r.s_hot:6.3f}")
+
+
+def ratio_lines(ours: list[Row], others: list[Row]) -> list[str]:
+    lines = []
+    for o in ours:
+        parts = [f"{o.label} / {p.code}: wall {o.wall / p.wall:.2f}, cpu {o.cpu / p.cpu:.2f}" for p in others]
+        if parts:
+            lines.append("  " + ";  ".join(parts))
+    return lines
+
+
+# --- machine, JSON, chart --------------------------------------------------------------------
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def machine() -> dict[str, object]:
+    return {"processor": platform.processor(), "cpu_model": cpu_model(), "cpu_count": os.cpu_count(),
+            "platform": platform.platform(), "python": platform.python_version()}
+
+
+def write_json(path: Path, rows: list[Row], meta: dict[str, object]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({**meta, "rows": [{**asdict(r), "label": r.label} for r in rows]},
+                               indent=1) + "\n")
+
+
+def plot(data: dict, path: Path) -> None:
+    """L1 against wall seconds (log-log), a line per code/preset through its sizes (the
+    median over repetitions), each point labelled with its nside."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = data["rows"]
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    peer_style = {"phantom": ("k", "s"), "swift": ("0.55", "^")}
+    colours = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"])
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for label in labels:
+        mine = [r for r in rows if r["label"] == label]
+        sizes = sorted({r["nside"] for r in mine})
+        wall = [float(np.median([r["wall"] for r in mine if r["nside"] == s])) for s in sizes]
+        l1 = [float(np.median([r["l1"] for r in mine if r["nside"] == s])) for s in sizes]
+        colour, marker = peer_style[label] if label in peer_style else (next(colours), "o")
+        ax.plot(wall, l1, marker=marker, color=colour, label=label)
+        for s, x, y in zip(sizes, wall, l1):
+            ax.annotate(f"{s}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8,
+                        color=colour)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time to t = 0.1 [s]")
+    ax.set_ylabel("L1 density error (of the post-shock density)")
+    m = data.get("machine", {})
+    ax.set_title(f"Sedov 3D, nside^3 particles: {m.get('cpu_model', '?')}\n"
+                 f"({m.get('cpu_count', '?')} CPUs), {data.get('threads', '?')} threads", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# --- main ------------------------------------------------------------------------------------------
+
+def parse_args() -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="24,32", help="nside values, comma-separated (default 24,32)")
+    ap.add_argument("--runs", default=",".join(RUNS), help=f"our configurations ({', '.join(RUNS)})")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--phantom", type=Path, default=None,
+                    help="folder holding Phantom's phantom and phantomsetup (SETUP=sedov)")
+    ap.add_argument("--swift", type=Path, default=None, help="SWIFT binary (SPHENIX, cubic spline)")
+    ap.add_argument("--repeat", type=int, default=1, help="alternate ours and the peers K times")
+    ap.add_argument("--no-ours", action="store_true", help="only the peers (for testing)")
+    ap.add_argument("--json", type=Path, default=DEFAULT_JSON)
+    ap.add_argument("--plot", type=Path, default=DEFAULT_PLOT)
+    ap.add_argument("--from-json", type=Path, default=None, help="only redraw the chart from this JSON")
+    args = ap.parse_args()
+    try:
+        args.sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    except ValueError:
+        ap.error(f"--sizes: not a comma-separated list of integers: {args.sizes!r}")
+    args.runs = [] if args.no_ours else [s.strip() for s in args.runs.split(",") if s.strip()]
+    unknown = [r for r in args.runs if r not in RUNS]
+    if unknown:
+        ap.error(f"--runs: unknown {', '.join(unknown)} (known: {', '.join(RUNS)})")
+    if args.repeat < 1 or args.threads < 1:
+        ap.error("--repeat and --threads must be >= 1")
+    return args
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", default="32")
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--phantom", type=Path, default=None)
-    ap.add_argument("--courant", type=float, default=CRITERION["courant"])
-    ap.add_argument("--force", type=float, default=CRITERION["force"])
-    ap.add_argument("--limiter", type=float, default=None,
-                    help="the gathered limiter's factor (pysph_iad.blocksteps.LIMITER, 2 as shipped)")
-    ap.add_argument("--no-global", action="store_true", help="the block-step run only")
-    ap.add_argument("--density", choices=("summation", "continuity"), default="summation",
-                    help="&sph density of our runs (continuity: the integrated rho)")
-    ap.add_argument("--preset", choices=("paper", "continuity_ve"), default="paper",
-                    help="&sph preset of our runs (default 'paper': the README's table; "
-                    "continuity_ve: the shipped namelist's default)")
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="measure each size this many times, ours and Phantom alternating")
-    args = ap.parse_args()
-    if args.limiter is not None:
-        from pysph_iad import blocksteps
-        blocksteps.LIMITER = float(args.limiter)
-    rows = []
-    for nside in [int(s) for s in args.sizes.split(",")] * max(1, args.repeat):
-        for individual in ((True,) if args.no_global else (True, False)):
-            r = sedov(nside, individual, args.threads, courant=args.courant, force=args.force,
-                      density=args.density, preset=args.preset)
-            rows.append(r)
-            print(f"sedov {nside}^3 {r['mode']:10s} wall {r['wall']:7.1f} s  steps {r['steps']:5d}  "
-                  f"updates {r['updates']:10d} ({r['updates'] / nside**3:6.1f} N)  L1 {r['l1']:.4f}  "
-                  f"R_s err {r['rs_err']:+.4f}  |dE|/E0 {r['dE']:.2e} (at the outputs {r['dE_sync']:.2e})"
-                  f"  cpu {r['cpu']:.1f} s"
-                  + (f"  bookkeeping {r['t_book']:.1f} s of {r['t_book'] + r['t_eval']:.1f}"
-                     if individual else ""), flush=True)
-        ind, glob = (rows[-1], None) if args.no_global else (rows[-2], rows[-1])
-        if glob is not None:
-            print(f"  individual / global: wall {ind['wall'] / glob['wall']:.2f}, updates "
-                  f"{ind['updates'] / glob['updates']:.2f}, L1 {ind['l1'] / glob['l1']:.3f}")
-        if args.phantom is not None and nside == 32:
-            wp, cp = phantom(args.phantom, args.threads)
-            print(f"  phantom sedov (its folder {args.phantom}): wall {wp:.1f} s, cpu {cp:.1f} s; "
-                  f"ours / phantom, wall (cpu): individual {ind['wall'] / wp:.2f} ({ind['cpu'] / cp:.2f})"
-                  + (f", global {glob['wall'] / wp:.2f} ({glob['cpu'] / cp:.2f})" if glob else ""))
+    args = parse_args()
+    if args.from_json is not None:
+        plot(json.loads(args.from_json.read_text()), args.plot)
+        print(f"chart: {args.plot}")
+        return
+    if args.phantom is not None:
+        peers.check_phantom(args.phantom)
+    if args.swift is not None:
+        peers.check_swift(args.swift)
+    if not args.runs and args.phantom is None and args.swift is None:
+        raise SystemExit("nothing to run: --no-ours without --phantom or --swift")
+    for nside in args.sizes:      # a namelist that no longer matches fails here, before any run
+        for run in args.runs or ["default"]:
+            config(nside, run)
+
+    meta: dict[str, object] = {
+        "date": datetime.datetime.now().isoformat(timespec="seconds"), "commit": git_commit(),
+        "machine": machine(), "threads": args.threads, "t_end": 0.1, "sizes": args.sizes,
+        "runs": args.runs, "phantom": str(args.phantom) if args.phantom else None,
+        "swift": str(args.swift) if args.swift else None, "command": sys.argv}
+    print(f"Sedov 3D to t = 0.1 on {meta['machine']['cpu_model']} ({os.cpu_count()} CPUs), "  # type: ignore[index]
+          f"{args.threads} threads, commit {str(meta['commit'])[:10]}")
+    rows: list[Row] = []
+    for nside in args.sizes:
+        for k in range(args.repeat):
+            ours: list[Row] = []
+            others: list[Row] = []
+            print(f"\n{nside}^3" + (f", repetition {k + 1}/{args.repeat}" if args.repeat > 1 else ""))
+            print(HEADER)
+            jobs: list[Callable[[], Row]] = [
+                lambda run=run: measure_ours(nside, run, args.threads, k) for run in args.runs]
+            if args.phantom is not None:
+                jobs.append(lambda: measure_phantom(args.phantom, nside, args.threads, k))
+            if args.swift is not None:
+                jobs.append(lambda: measure_swift(args.swift, nside, args.threads, k))
+            for job in jobs:
+                r = job()
+                (ours if r.code == "pysph_iad" else others).append(r)
+                rows.append(r)
+                print(row_line(r), flush=True)
+                write_json(args.json, rows, meta)
+            for line in ratio_lines(ours, others):
+                print(line)
+    print(f"\nJSON: {args.json}")
+    plot(json.loads(args.json.read_text()), args.plot)
+    print(f"chart: {args.plot}")
 
 
 if __name__ == "__main__":

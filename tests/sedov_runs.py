@@ -36,7 +36,8 @@ def global_steps(text: str) -> str:
 def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra: str = "",
                preset: str = "paper") -> str:
     """The shipped Sedov namelist at the method tables' global steps with this size, scheme, nb
-    and &sph preset (default 'paper': the schemes as the paper has them, summation density)."""
+    and &sph preset (default 'paper': the schemes as the paper has them, summation density),
+    with their kernel deposit over 2h."""
     text = global_steps((ROOT / ("inputs/sedov.nml" if ndim == 3 else "inputs/sedov2d.nml")).read_text())
     text = text.replace("nside = 32", f"nside = {nside}").replace("nside = 128", f"nside = {nside}")
     text = re.sub(r"(?m)^\s*preset\s*=.*\n", "", text)   # the shipped namelist's own preset
@@ -44,6 +45,9 @@ def sedov_text(nside: int, scheme: str, ndim: int = 3, nb: float = 100.0, extra:
     if n != 1:
         raise ValueError("no single scheme = 'iad0' line in the Sedov namelist")
     text = text.replace("nb = 100.0", f"nb = {nb}").replace("nb = 50.0", f"nb = {nb}")
+    # the method tables' initial condition: the energy in a kernel profile over 2h (the
+    # shipped 3D namelist deposits it as Phantom's setup does, over 4.8 spacings)
+    text = text.replace("deposit = 'phantom'", "deposit = 'kernel'")
     return text.replace("  dt_snap = 0.02", "  dt_snap = 0.05\n  plots = .false." + extra)
 
 

@@ -25,7 +25,7 @@ def test_methods_are_a_scheme_and_modifiers() -> None:
     from pysph_iad.scenes.sedov import GLOBAL_STEPS
     assert over["timestep"] == {**GLOBAL_STEPS, "individual": True}
     assert accuracy.overrides("sedov", "iad0", 12)["timestep"] == GLOBAL_STEPS
-    assert over["sedov"] == {"nside": 12}
+    assert over["sedov"] == {"nside": 12, "deposit": "kernel"}   # the published tables' IC
     with pytest.raises(PysphError, match="unknown scheme 'sph'"):
         accuracy.parse_method("sph")
     with pytest.raises(PysphError, match="unknown modifier 'xx'"):

@@ -124,8 +124,8 @@ def overrides(scene: str, method: str, size: int, quick: bool = False,
     for m in mods:
         group, key, value = MODIFIERS[m]
         over.setdefault(group, {})[key] = value
-    if scene == "sedov":
-        over["sedov"] = {"nside": int(size)}
+    if scene == "sedov":      # the kernel deposit over 2h the published tables were measured on
+        over["sedov"] = {"nside": int(size), "deposit": "kernel"}
     elif scene == "thermal_wave":
         over["thermal_wave"] = {"nside": int(size)}
     elif scene == "polytrope":
