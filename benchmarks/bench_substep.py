@@ -16,8 +16,10 @@ evaluation (``Step.compute`` of every particle, tree built), per particle.
 
 Printed per fraction: the wall time per phase (ms), the cost per active particle update in
 us, and its ratio to the global step's cost per particle (the issue's target: at most 1.5
-from 100% down to 10% active, at most 3 at 1%). The ratio is measured, not a timed test: on
-a shared machine read it to ~20%.
+from 100% down to 10% active, at most 3 at 1%); and since the particles with the shortest
+steps are the blast's hottest, with the longest lists (the ceiling's 2 nb, where the average
+is ~1.3 nb), the same ratio per list entry. The ratios are measured, not a timed test: on a
+shared machine read them to ~20%.
 """
 from __future__ import annotations
 
@@ -77,14 +79,18 @@ def main() -> None:
     step = run.step
     n = state0.n
     # the baseline: one global evaluation of this state (tree built), per particle
+    # (evaluated once first: the state at a block end carries the h of its last evaluation,
+    # from which a global step's solve starts, as in a run; the tree is built each time)
     glob = []
+    s = state0.copy()
+    step.compute(s, predicted=True)
     for _ in range(args.repeat):
-        s = state0.copy()
         t0 = time.perf_counter()
         step.compute(s, predicted=True)
         glob.append(time.perf_counter() - t0)
     t_glob = statistics.median(glob)
     us_glob = 1e6 * t_glob / n
+    ns_pair_glob = 1e9 * t_glob / float(step.search.nnb.sum())
     print(f"Sedov {args.nside}^3 ({cfg.sph.method_label}, halo {args.halo}) at t = {state0.time:.3g}, "
           f"{args.threads} threads: a global evaluation {1e3 * t_glob:.1f} ms = {us_glob:.2f} us "
           f"per particle (median of {args.repeat})")
@@ -92,7 +98,7 @@ def main() -> None:
     fine = 6                      # the active particles' level: 2^6 substeps per block
     length = 0.02
     print(f"{'active':>8s} {'n':>7s} " + " ".join(f"{p:>8s}" for p in PHASES)
-          + f" {'python':>8s} {'total':>8s} {'us/upd':>8s} {'ratio':>6s}")
+          + f" {'python':>8s} {'total':>8s} {'us/upd':>8s} {'ratio':>6s} {'nb/upd':>6s} {'ratio/pair':>10s}")
     for f in [float(x) for x in args.fractions.split(",")]:
         nact = max(1, int(round(f * n)))
         rows = []
@@ -133,15 +139,20 @@ def main() -> None:
             diag.append(s, 0.0, f"block:{na}", rep.n_fallback, 0.0, {}, 0.0, sums=sums)
             t2 = time.perf_counter()
             assert na == nact and not bad and not unstable, (na, nact, bad, unstable)
+            pairs = float(step.search.nnb[np.flatnonzero(s.active)].sum())
             rows.append({**{p: rep.timings.get(p, 0.0) for p in PHASES}, "driver": t2 - t1,
-                         "total": t2 - t0})
+                         "total": t2 - t0, "pairs": pairs})
         med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
         py = med["total"] - sum(med[p] for p in PHASES)
         us = 1e6 * med["total"] / nact
+        ns_pair = 1e9 * med["total"] / med["pairs"]
         print(f"{100 * f:7.1f}% {nact:7d} " + " ".join(f"{1e3 * med[p]:8.2f}" for p in PHASES)
-              + f" {1e3 * py:8.2f} {1e3 * med['total']:8.2f} {us:8.2f} {us / us_glob:6.2f}", flush=True)
-    print("(phases in ms, medians; ratio: us per active update over the global evaluation's us per "
-          "particle. Targets: <= 1.5 from 100% to 10%, <= 3 at 1%)")
+              + f" {1e3 * py:8.2f} {1e3 * med['total']:8.2f} {us:8.2f} {us / us_glob:6.2f}"
+              f" {med['pairs'] / nact:6.0f} {ns_pair / ns_pair_glob:10.2f}", flush=True)
+    print(f"(phases in ms, medians; ratio: us per active update over the global evaluation's us per "
+          f"particle (targets: <= 1.5 from 100% to 10%, <= 3 at 1%); nb/upd: the active particles' "
+          f"mean list length (the global evaluation's: {step.search.nnb.mean():.0f}); ratio/pair: "
+          f"the same ratio per list entry, which the active particles' longer lists do not move)")
     _ = LEVELS
 
 

@@ -224,10 +224,25 @@ def phantom_snapshot(dump: PhantomDump) -> PeerSnapshot:
                         pressure=(dump.gamma - 1.0) * rho * u, ids=a["iorig"].astype(np.int64))
 
 
+def _fortran_float(word: str) -> float:
+    """A Fortran E-format number, also where a three-digit exponent lost its 'E'
+    ('3.9432520768+109', as Phantom's .ev files write a large value)."""
+    try:
+        return float(word)
+    except ValueError:
+        return float(re.sub(r"(\d)([+-]\d+)$", r"\1E\2", word))
+
+
 def read_phantom_ev(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """time and etot (columns 1 and 6) of a Phantom ``.ev`` file."""
-    d = np.loadtxt(path, comments="#", ndmin=2)
-    return d[:, 0], d[:, 5]
+    rows = []
+    for line in Path(path).read_text().splitlines():
+        words = line.split()
+        if not words or line.lstrip().startswith("#"):
+            continue
+        rows.append((_fortran_float(words[0]), _fortran_float(words[5])))
+    d = np.array(rows, dtype=np.float64).reshape(-1, 2)
+    return d[:, 0], d[:, 1]
 
 
 # --- Phantom: the run ------------------------------------------------------------------------

@@ -179,6 +179,11 @@ def measure_ours(nside: int, run: str, threads: int, repeat: int) -> Row:
     from pysph_iad.driver import run as run_sph
     from pysph_iad.io.diagnostics import read_diagnostics
     from pysph_iad.io.snapshot import read_snapshot, snapshot_name
+    # the modules a run imports, before the clock starts (scipy, through the scene's exact
+    # solution, and the extension: 0.8 s in a new interpreter, which every run after the
+    # first would not pay; the peers' own start-up, a compiled binary's, is in their wall)
+    import pysph_iad.lib  # noqa: F401
+    import pysph_iad.scenes.sedov.blast  # noqa: F401
 
     cfg = config(nside, run)
     with tempfile.TemporaryDirectory(prefix=f"tts_{run}_{nside}_") as tmp:

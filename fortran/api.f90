@@ -485,3 +485,13 @@ subroutine state_sums(n, mass, pos, vel, vel_pred, u, u_pred, phi, open, sums)
   real(8), intent(inout) :: sums(13)
   call sums_(n, mass, pos, vel, vel_pred, u, u_pred, phi, open, sums)
 end subroutine state_sums
+
+subroutine field_power(n, v, p, out)
+  ! out = v**p per particle, in parallel (sph_sums)
+  use sph_sums, only: power => field_power
+  implicit none
+  integer, intent(in) :: n
+  real(8), intent(in) :: v(n), p
+  real(8), intent(inout) :: out(n)
+  call power(n, v, p, out)
+end subroutine field_power

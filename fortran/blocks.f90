@@ -10,8 +10,8 @@
 ! exp(x/ndim)); with the integrated density (continuity /= 0) ln rho follows each particle's
 ! own kick-drift-kick: a step that opens now takes the rate r = drho/dt / rho of its last
 ! evaluation (rho its closed value) and kicks rho_half = rho exp(r (t1 - t0)/2), and every
-! particle's rho is its prediction rho_half exp((t - t_mid) r); its h and c_ij follow the
-! same factor over the substep, exp(r dt) (which is the ratio of the two predictions).
+! particle's rho is its prediction rho_half exp((t - t_mid) r), reached as the last one times
+! exp(r dt) (the ratio of the two predictions); its h and c_ij follow the same factor.
 module sph_blocks
   use sph_kinds, only: dp
   implicit none
@@ -77,15 +77,20 @@ contains
         pos(k, a) = pos(k, a) + dt*vel(k, a)
         if (periodic(k) /= 0) pos(k, a) = fold(pos(k, a), box_lo(k), box_size(k))
       end do
+      ! the density's factor over the substep, exp(x), from one exp: e = exp(x/ndim); with
+      ! the integrated rho, x = r dt takes its prediction rho_half exp((t - t_mid) r) from the
+      ! last one (or, for a step that opens now, from its closed value) exactly, to rounding
       if (continuity /= 0) then
-        rho(a) = rho_half(a)*exp(lag*rho_rate(a))
         x = rho_rate(a)*dt
       else
         x = max(-0.5_dp, min(0.5_dp, drhodt(a)/rho(a)*dt))
-        e = exp(x)
-        rho(a) = rho(a)*e
       end if
       e = exp(x/ndim)
+      if (ndim == 3) then
+        rho(a) = rho(a)*(e*e*e)
+      else
+        rho(a) = rho(a)*(e*e)
+      end if
       h(a) = h(a)/e
       cij(:, a) = cij(:, a)*(e*e)
       vel_pred(:, a) = vel(:, a) + lag*acc(:, a)

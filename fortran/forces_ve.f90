@@ -61,6 +61,8 @@ contains
     real(dp), intent(in) :: alphas(n), xv(n), amin, amax, kappa, rho_sum(n), qd(n)
     real(dp), intent(inout) :: rate(n)
     real(dp), allocatable :: prho2(:), hinv(:), hnorm(:), ell(:), qx(:)
+    integer(1), allocatable :: need(:)
+    logical :: few
     integer :: a, b
     integer(8) :: k
     real(dp) :: xa(3), vxa(3), ha, hainv, pa, dx(3), dv(3), r2, r
@@ -80,17 +82,40 @@ contains
     crossed = (amax < 0.0_dp)
     allocate (prho2(n), hinv(n), hnorm(n), ell(merge(n, 1, diffuse)), qx(merge(n, 1, crossed)))
     if (.not. diffuse) ell = 0.0_dp
+    ! a substep with few active particles (block steps): the per-particle factors of only the
+    ! particles their pairs read (marked in a pass over their lists), not of every particle
+    few = (16_8*nact < int(n, 8))
+    allocate (need(merge(n, 1, few)))
+    if (few) then
+      need = 0_1
+      !$omp parallel do if (nact >= 256) schedule(dynamic, 64) default(none) &
+      !$omp shared(nact, act, noff, nnb, nlist, need) private(ia, a, k, b)
+      do ia = 1, nact
+        a = act(ia)
+        !$omp atomic write
+        need(a) = 1_1
+        do k = noff(a) + 1, noff(a) + nnb(a)
+          b = nlist(k)
+          !$omp atomic write
+          need(b) = 1_1
+        end do
+      end do
+      !$omp end parallel do
+    end if
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm, &
     !$omp        xv, amin, amax, ramp, alphas, beta_scaled, radial, vsig, nact, act, drhodt, &
-    !$omp        diffuse, kappa, rho_sum, ell, qd, rate, crossed, qx) &
+    !$omp        diffuse, kappa, rho_sum, ell, qd, rate, crossed, qx, few, need) &
     !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
     !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb, &
     !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra, &
     !$omp         sd, ella, qa, wan, wbn, pax, xam, d1, d2, d3, dinv)
     !$omp do schedule(static)
     do a = 1, n
+      if (few) then
+        if (need(a) == 0) cycle
+      end if
       prho2(a) = pres(a)/(omega(a)*rho(a)*rho(a))
       ! per-particle factors, so the pair loop has no division or power
       hinv(a) = 1.0_dp/h(a)
@@ -99,7 +124,7 @@ contains
       if (crossed) qx(a) = mass(a)*mass(a)*prho2(a)/xv(a)
     end do
     !$omp end do
-    !$omp do schedule(dynamic, 64)
+    !$omp do schedule(dynamic, 16)
     do ia = 1, nact
       a = act(ia)
       xa = pos(:, a)
@@ -188,7 +213,7 @@ contains
     end do
     !$omp end do
     !$omp end parallel
-    deallocate (prho2, hinv, hnorm, ell, qx)
+    deallocate (prho2, hinv, hnorm, ell, qx, need)
   end subroutine hydro_forces_ve
 
 end module sph_forces_ve

@@ -120,10 +120,6 @@ contains
         end if
       end do
     end do
-    r2s = (2.0_dp*slack*h)**2
-    px = pos(1, :)
-    py = pos(2, :)
-    pz = pos(3, :)
     novf = 0
     nmask = count(mask > 0)
     !$omp parallel if (nmask >= 256) default(none) &
@@ -131,10 +127,20 @@ contains
     !$omp         xs, dx, r2, ra2, reach, d, g, gap2, exact, any_active) &
     !$omp shared(n, nnode, node_lo, node_hi, node_start, node_end, node_child, node_hmax, boxsize, &
     !$omp        periodic, slack, noff, nnb, nlist, leaves, nleaf, r2s, px, py, pz, mask, cen, &
-    !$omp        half, hm2, exlim) &
+    !$omp        half, hm2, exlim, pos, h) &
     !$omp reduction(+:novf)
     ccap = 256
     allocate (cand(ccap), hit(chunk))
+    ! the reach and the coordinates as arrays of their own (the particle tests vectorise), by
+    ! the threads: a substep with few active particles still pays this pass over all of them
+    !$omp do schedule(static)
+    do a = 1, n
+      r2s(a) = (2.0_dp*slack*h(a))**2
+      px(a) = pos(1, a)
+      py(a) = pos(2, a)
+      pz(a) = pos(3, a)
+    end do
+    !$omp end do
     !$omp do schedule(dynamic, 16)
     do i = 1, nleaf
       lf = leaves(i)

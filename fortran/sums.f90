@@ -1,5 +1,9 @@
-! sph_sums: the conserved quantities of a state in one pass over the particles (the driver's
-! diagnostics row and energy guard, every step or substep; pysph_iad.io.diagnostics.conserved).
+! sph_sums: whole-state passes that run every step or substep, where a numpy expression would
+! make one serial pass (or several) over every particle: the conserved quantities (the
+! driver's diagnostics row and energy guard; pysph_iad.io.diagnostics.conserved), and a field
+! to a power (the generalised volumes' estimator X = V^p, pysph_iad.step.VolumeElements).
+!
+! The conserved quantities:
 ! A particle inside its block step (open(a) /= 0) counts with its predicted v and u at the
 ! current time, the others with their own (pysph_iad.blocksteps.synchronised), so no copy of
 ! the state is made. The loop is serial, in the particles' order: the sums do not depend on
@@ -9,7 +13,7 @@ module sph_sums
   use sph_kinds, only: dp
   implicit none
   private
-  public :: state_sums
+  public :: state_sums, field_power
 
 contains
 
@@ -50,5 +54,19 @@ contains
     end do
     sums = [0.5_dp*ek, ei, 0.5_dp*ep, p, l, mx, ms]
   end subroutine state_sums
+
+  !> out = v**p, in parallel (each element on its own: the same for any thread count; the
+  !> compiler's vectorised pow agrees with numpy's v ** p to 1 ulp).
+  subroutine field_power(n, v, p, out)
+    integer, intent(in) :: n
+    real(dp), intent(in) :: v(n), p
+    real(dp), intent(out) :: out(n)
+    integer :: a
+    !$omp parallel do if (n >= 4096) schedule(static) default(none) shared(n, v, p, out) private(a)
+    do a = 1, n
+      out(a) = v(a)**p
+    end do
+    !$omp end parallel do
+  end subroutine field_power
 
 end module sph_sums

@@ -372,7 +372,7 @@ class Run:
 def _bounds(report) -> dict[str, int]:
     return {k: getattr(report, k, 0) for k in ("h_max_hits", "omega_min_hits", "iad_min_neigh_hits",
                                               "eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye",
-                                              "nb_floor_hits")}
+                                              "nb_floor_hits", "nb_ceiling_hits")}
 
 
 def duration(seconds: float) -> str:

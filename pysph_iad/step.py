@@ -122,7 +122,9 @@ class VolumeElements:
             return state.volume_x.copy()
         if self.exponent == 1.0:
             return state.volume.copy()
-        return state.volume ** self.exponent
+        out = np.empty(state.n)      # numpy's v ** p, by the threads (fortran field_power)
+        _core.field_power(state.volume, float(self.exponent), out)
+        return out
 
 
 @dataclass
@@ -140,8 +142,10 @@ class ForceReport:
     h_max_hits: int = 0
     omega_min_hits: int = 0
     iad_min_neigh_hits: int = 0
-    #: particles whose h the neighbour-count floor (&sph nb_floor) raised this evaluation
+    #: particles whose h the neighbour-count floor (&sph nb_floor) raised this evaluation, and
+    #: those the ceiling (&sph nb_ceiling) lowered
     nb_floor_hits: int = 0
+    nb_ceiling_hits: int = 0
     #: particles a tabulated EOS held at its table's edge this evaluation, per axis
     eos_clamp_rho: int = 0
     eos_clamp_temp: int = 0
@@ -679,7 +683,8 @@ class Step:
         if self.gradient.scheme in ("iad0", "hybrid") and self.search.nnb.shape == (state.n,):
             few = int(np.count_nonzero(self.search.nnb + 1 < self.iad_min_neigh))
         return {"h_max_hits": hits, "omega_min_hits": int(np.count_nonzero(state.omega <= self.omega_min)),
-                "iad_min_neigh_hits": few, "nb_floor_hits": self.search.nfloor}
+                "iad_min_neigh_hits": few, "nb_floor_hits": self.search.nfloor,
+                "nb_ceiling_hits": self.search.nceil}
 
     def timestep(self, state: ParticleState, geo: Geometry | None = None) -> TimestepLimit:
         """The smallest of the terms' limits (per particle in ``self.dt_part``); with no

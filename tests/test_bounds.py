@@ -127,5 +127,5 @@ def test_count_floor_counted_in_diagnostics(tmp_path: Path) -> None:
                  sph={"nb_floor": 0.5}, output={"plots": False, "dir": str(tmp_path)})
     run(cfg, output_dir=tmp_path, max_steps=1, quiet=True)
     d = read_diagnostics(tmp_path / "diagnostics.csv")
-    assert BOUND_COLUMNS[-1] == "nb_floor_hits"
+    assert BOUND_COLUMNS[-2:] == ("nb_floor_hits", "nb_ceiling_hits")
     assert (d["nb_floor_hits"] > 0).all() and (d["nneigh_min"] >= 25).all()

@@ -15,13 +15,14 @@ COLUMNS = ("step", "time", "dt", "dt_criterion", "e_kin", "e_int", "e_pot", "e_t
            "h_max_hits", "omega_min_hits", "iad_min_neigh_hits",
            # particles a tabulated EOS held at its table's edge in rho, T, Ye (0 otherwise)
            "eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye",
-           # particles whose h the neighbour-count floor raised (&sph nb_floor)
-           "nb_floor_hits",
+           # particles whose h the neighbour-count floor raised (&sph nb_floor), and those the
+           # ceiling lowered (&sph nb_ceiling: a hollow blast centre, an edge next to a shell)
+           "nb_floor_hits", "nb_ceiling_hits",
            # the work external terms (the braking force) did on the gas since the start,
            # integrated by the driver (trapezoid over each step of Step.energy_rate), and the
            # budget e_tot - e_work that stays constant (both 0 / e_tot with no external term)
            "e_work", "e_budget")
-BOUND_COLUMNS = COLUMNS[-9:-2]
+BOUND_COLUMNS = COLUMNS[-10:-2]
 WORK_COLUMNS = COLUMNS[-2:]
 
 

@@ -153,7 +153,8 @@ class Hydro(Term):
                 a = geo.active(state.n) - 1
                 ell = np.log(state.rho[a] / state.rho_sum[a])
                 extra[a] -= state.rho[a] * ell * state.cs[a] / (self.relaxation * state.h[a])
-            drhodt += extra
+            a = geo.active(state.n) - 1      # only the active particles' rates change
+            drhodt[a] += extra[a]
             geo.extra_drhodt = extra
 
     def _add_diffusion(self, state: ParticleState, geo: Geometry, q: np.ndarray,
