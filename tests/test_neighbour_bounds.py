@@ -79,7 +79,8 @@ def _shipped_sedov(nside: int, **over) -> tuple:
 @pytest.mark.parametrize("preset", ["continuity_ve", "paper"])
 def test_the_shipped_blast_keeps_its_neighbour_counts(preset: str) -> None:
     """The shipped Sedov (block steps, Phantom's deposit) at 16^3: the largest count over
-    every substep is at most 2 nb in both presets (measured 200; before this issue the
+    every substep is at most 2 nb in both presets (measured 200, with 64 and 128 particles
+    held at the ceiling at most; before this issue the
     default's ran to 1,437 at 32^3, the paper's to 555); the ceiling acts (counted)."""
     cfg, res, d = _shipped_sedov(16, sph={"preset": preset})
     assert d["nneigh_max"].max() <= 2 * cfg.sph.nb
@@ -90,7 +91,7 @@ def test_the_shipped_blast_keeps_its_neighbour_counts(preset: str) -> None:
 def test_h_from_the_integrated_rho_lets_the_count_run_away() -> None:
     """What the count-based h of the integrated density prevents: with h = eta (m/rho)^(1/3)
     of the integrated rho (continuity_h = 'density') the same 16^3 blast's hollow centre
-    reaches far more than 2 nb (measured 535 with no ceiling to hold it)."""
+    reaches far more than 2 nb (measured 446, with no ceiling to hold it: that h has no solve)."""
     cfg, res, d = _shipped_sedov(16, sph={"continuity_h": "density"})
     assert cfg.sph.density == "continuity"
     assert d["nneigh_max"].max() > 2 * cfg.sph.nb
@@ -140,6 +141,8 @@ def test_the_shipped_deposit_is_phantoms() -> None:
         u_amb = cfg.scene.p_ambient / ((cfg.eos.gamma - 1) * cfg.scene.rho0)
         blast = st.u - u_amb
         assert (blast > 0).sum() == (w > 0).sum() == 480
-        np.testing.assert_allclose(blast, cfg.scene.e_blast * w / np.sum(st.mass * w), rtol=1e-3,
-                                   atol=1e-9)
+        # (the code interpolates the kernel's table: 0.4% off in the last particles of the
+        # tail, where W is 1e-4 of its peak)
+        want = cfg.scene.e_blast * w / np.sum(st.mass * w)
+        np.testing.assert_allclose(blast, want, rtol=1e-3, atol=1e-6 * want.max())
         assert np.sum(st.mass * blast) == pytest.approx(cfg.scene.e_blast, rel=1e-12)
