@@ -10,10 +10,20 @@
 ! the thread count (a run's diagnostics are the same for any), and one pass over ~20 doubles
 ! per particle is a small part of a substep.
 module sph_sums
+  use, intrinsic :: iso_c_binding, only: c_double
   use sph_kinds, only: dp
   implicit none
   private
   public :: state_sums, field_power
+
+  interface
+    !> libm's pow itself, the one numpy's v ** p calls
+    pure function libm_pow(x, y) result(z) bind(C, name="pow")
+      import :: c_double
+      real(c_double), value, intent(in) :: x, y
+      real(c_double) :: z
+    end function libm_pow
+  end interface
 
 contains
 
@@ -55,8 +65,9 @@ contains
     sums = [0.5_dp*ek, ei, 0.5_dp*ep, p, l, mx, ms]
   end subroutine state_sums
 
-  !> out = v**p, in parallel (each element on its own: the same for any thread count; the
-  !> compiler's vectorised pow agrees with numpy's v ** p to 1 ulp).
+  !> out = v**p, in parallel (each element on its own: the same for any thread count), with
+  !> libm's pow, numpy's: bit for bit its v ** p (gfortran's own v**p differs by 1 ulp in a
+  !> quarter of the values, which moved the runs' results).
   subroutine field_power(n, v, p, out)
     integer, intent(in) :: n
     real(dp), intent(in) :: v(n), p
@@ -64,7 +75,7 @@ contains
     integer :: a
     !$omp parallel do if (n >= 4096) schedule(static) default(none) shared(n, v, p, out) private(a)
     do a = 1, n
-      out(a) = v(a)**p
+      out(a) = libm_pow(v(a), p)
     end do
     !$omp end parallel do
   end subroutine field_power
