@@ -122,7 +122,7 @@ def test_the_limiter_takes_a_strict_pair_to_one_level() -> None:
     assert cap([0.02, 0.0, 0.0]) == 0.5                 # a itself strict (0.02 x 4 = 0.08)
     assert cap([0.0, 0.0, 0.2], dlnrho=0.0) == 1.0      # off: factor everywhere
     limiter = blocksteps.Limiter.from_config(load_config(ROOT / "inputs" / "sedov.nml"))
-    assert (limiter.factor, limiter.dlnrho) == (2.0, 0.05)
+    assert (limiter.factor, limiter.dlnrho) == (2.0, 0.06)      # the shipped namelist's
 
 
 def test_the_shipped_deposit_is_phantoms() -> None:
