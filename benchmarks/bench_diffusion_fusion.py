@@ -47,7 +47,7 @@ def main() -> None:
                      st.pressure, st.cs, geo.cij, s.noff, s.nnb, s.nlist, d.boxsize, d.periodic,
                      geo.kernel.table, geo.scheme_id, 1.0, 2.0, np.zeros((n, 3)).T, z.copy(),
                      z.copy(), np.ones(n), 0, 0, 1, xv, -1.0, -1.0, z.copy(), act, z.copy(), k,
-                     st.rho_sum, q, rate)
+                     st.rho_sum, q, rate, 0)
 
     def separate(rate: np.ndarray) -> None:
         _core.continuity_diffusion(d.ndim, st.pos.T, st.mass, st.rho, st.rho_sum, st.h, q, st.cs,

@@ -146,9 +146,11 @@ end subroutine update_hmax
 subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, node_lo, node_hi, &
                    node_start, node_end, node_child, boxsize, periodic, ntab, tab, eta, &
                    htol, hmax, use_list, noff, nnb, nl, nlist, slack, nfail, hratio_max, nmin, &
-                   nfloor, floored, nact, act, nmax, nceil, use_w2, w2, rho2)
+                   nfloor, floored, nact, act, nmax, nceil, use_w2, w2, rho2, ntau, tau)
   ! nmax: the neighbour-count ceiling (0: none); nceil: how many particles it lowered
   ! (floored(a) = 2 for those); use_w2 /= 0: rho2 = sum_b w2_b W(r_ab, h_a) at the solved h;
+  ! use_w2 = 2 and ntau = n: also tau = the IAD0 sums with the volumes w2 at that h (before the
+  ! 1/h^d: iad_from_tau's input; ntau = 1: a dummy, not written);
   ! nmin: the neighbour-count floor (particles within 2 h, itself included; 0: none);
   ! nfloor: how many particles it raised, floored(a) = 1 for those; act(1:nact): the
   ! particles solved for (block steps)
@@ -170,11 +172,13 @@ subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, no
   integer, intent(out) :: nceil
   real(8), intent(in) :: w2(n)
   real(8), intent(inout) :: rho2(n)
+  integer, intent(in) :: ntau
+  real(8), intent(inout) :: tau(6, ntau)
   call density_h(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo(:, 1:nnode), &
                  node_hi(:, 1:nnode), node_start(1:nnode), node_end(1:nnode), &
                  node_child(:, 1:nnode), boxsize, periodic, ntab, tab, eta, htol, hmax, &
                  use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, nmin, nfloor, floored, nact, act, &
-                 nmax, nceil, use_w2, w2, rho2)
+                 nmax, nceil, use_w2, w2, rho2, ntau, tau)
 end subroutine density
 
 subroutine density_at_h(n, ndim, pos, mass, h, noff, nnb, nl, nlist, boxsize, periodic, ntab, tab, &
@@ -319,6 +323,22 @@ subroutine iad_coefficients(n, ndim, pos, mass, rho, h, noff, nnb, nl, nlist, bo
                   nact, act)
 end subroutine iad_coefficients
 
+subroutine iad_from_tau(n, ndim, h, tau, nsum, scheme, tau_coef, beta0, cond_min, min_neigh, cij, &
+                        fallback, nfallback, nact, act)
+  ! iad_coefficients' c_ij and fall-back flags of the particles act(1:nact) from tau summed in
+  ! the h solve (density with use_w2 = 2); nsum: the particles in each sum (nneigh of that
+  ! solve), which the tiny-group fall-back counts. Reads no list.
+  use sph_iad, only: iad_from_tau_ => iad_from_tau
+  implicit none
+  integer, intent(in) :: n, ndim, scheme, min_neigh, nact, act(nact), nsum(n)
+  real(8), intent(in) :: h(n), tau(6, n), tau_coef, beta0, cond_min
+  real(8), intent(inout) :: cij(6, n)
+  integer, intent(inout) :: fallback(n)
+  integer, intent(out) :: nfallback
+  call iad_from_tau_(n, ndim, h, tau, nsum, scheme, tau_coef, beta0, cond_min, min_neigh, cij, &
+                     fallback, nfallback, nact, act)
+end subroutine iad_from_tau
+
 subroutine eos(kind, params, n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, logtemp, yeax, &
                logpress, logenergy, logcs2, energy_shift, nbad, nclamp)
   ! The one EOS entry (sph_eos.eos_evaluate): P and c_s from rho and u for every particle,
@@ -343,7 +363,10 @@ end subroutine eos
 
 subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nl, nlist, boxsize, &
                   periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, alphas, beta_scaled, radial, &
-                  vmode, xv, amin, amax, vsig, nact, act, drhodt, kappa, rho_sum, qd, rate)
+                  vmode, xv, amin, amax, vsig, nact, act, drhodt, kappa, rho_sum, qd, rate, &
+                  filter_lists)
+  ! filter_lists /= 0: the active particles' lists are supersets, shrunk in place to the exact
+  ! ones (in the pair loop with vmode = 1, sph_forces_ve's; before it otherwise).
   ! vsig: the largest pair signal velocity per particle; act(1:nact): the particles evaluated
   ! (the others keep their rates: block steps); drhodt: drho/dt of each (block-step prediction).
   ! alphas: per-particle factor of alpha (the &viscosity switch's alpha with alpha = 1, or
@@ -357,11 +380,13 @@ subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, n
   ! separate continuity_diffusion's, pair for pair); kappa = 0: rho_sum, qd, rate unused.
   use sph_forces, only: hydro_forces
   use sph_forces_ve, only: hydro_forces_ve
+  use sph_neighbours, only: list_filter
   implicit none
   integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), beta_scaled, radial, vmode, nact
-  integer, intent(in) :: act(nact)
+  integer, intent(in) :: act(nact), filter_lists
   integer(8), intent(in) :: noff(n + 1)
-  integer, intent(in) :: nnb(n), nlist(nl)
+  integer, intent(inout) :: nnb(n), nlist(nl)
+  integer :: ia
   real(8), intent(in) :: pos(3, n), vel(3, n), mass(n), rho(n), h(n), omega(n), pres(n), cs(n)
   real(8), intent(in) :: cij(6, n), boxsize(3), tab(4, ntab), alpha, beta
   real(8), intent(inout) :: acc(3, n), dudt(n), mumax(n), vsig(n), drhodt(n)
@@ -372,8 +397,13 @@ subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, n
     call hydro_forces_ve(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                          boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
                          alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt, &
-                         kappa, rho_sum, qd, rate)
+                         kappa, rho_sum, qd, rate, filter_lists)
   else
+    if (filter_lists /= 0) then
+      do ia = 1, nact
+        call list_filter(act(ia), n, pos, h, boxsize, periodic, noff(act(ia)), nnb(act(ia)), nlist)
+      end do
+    end if
     call hydro_forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                       boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
                       alphas, beta_scaled, radial, vsig, nact, act, drhodt)

@@ -75,16 +75,24 @@ contains
   subroutine density_h(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo, node_hi, &
                        node_start, node_end, node_child, boxsize, periodic, ntab, tab, &
                        eta, htol, hmax, use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, &
-                       nmin, nfloor, floored_flag, nact, act, nmax, nceil, use_w2, w2, rho2)
+                       nmin, nfloor, floored_flag, nact, act, nmax, nceil, use_w2, w2, rho2, &
+                       ntau, tau)
     integer, intent(in) :: n, ndim, nnode, ntab, use_list, nl, nmin
     ! the neighbour-count ceiling (0: none) and how many particles it lowered
     integer, intent(in) :: nmax
     integer, intent(out) :: nceil
     ! use_w2 /= 0: also rho2(a) = sum_b w2_b W(r_ab, h_a) at the solved h (the generalised
-    ! volumes' kernel sum of an integrated density whose h comes from the count)
-    integer, intent(in) :: use_w2
+    ! volumes' kernel sum of an integrated density whose h comes from the count); use_w2 = 2
+    ! also the IAD0 matrix with the volumes w2 at that h (ntau = n), tau(:, a) = sum_b w2_b
+    ! (x_b - x_a)(x_b - x_a) W(r_ab/h_a) as (xx, yy, zz, xy, xz, yz) (the factor h_a^-d is
+    ! sph_iad's iad_from_tau's, which inverts it): sph_iad's
+    ! iad_matrix with mass = w2, rho = 1, term for term in the lists' order (to round-off: the
+    ! compiler contracts the sums differently; after a tree re-gather in the tree's order), from
+    ! the candidates this pass holds (no second pass over the lists: the volumes of an integrated
+    ! density are known before the h solve, as those of a summation density are not)
+    integer, intent(in) :: use_w2, ntau
     real(dp), intent(in) :: w2(n)
-    real(dp), intent(inout) :: rho2(n)
+    real(dp), intent(inout) :: rho2(n), tau(6, ntau)
     ! the particles solved for (1-based); the others keep h, rho, omega, nneigh (block steps)
     integer, intent(in) :: nact, act(nact)
     real(dp), intent(in) :: pos(3, n), mass(n), node_lo(3, nnode), node_hi(3, nnode)
@@ -98,39 +106,50 @@ contains
     integer, intent(inout) :: nneigh(n), floored_flag(n)
     integer, intent(out) :: nfail, nfloor
     integer, allocatable :: idx(:)
-    real(dp), allocatable :: d2(:)
-    integer :: a, b, it, cap, nf, cnt, ia, cnt2
+    real(dp), allocatable :: d2(:), dxs(:, :)
+    integer :: a, b, it, cap, nf, cnt, ia, cnt2, j
     integer(8) :: k
     real(dp) :: hh, hnew, radius, rs, drs, rhoh, f, df, hlo, hhi, dx(3), hold, rs2, drs2
-    logical :: converged, floored, ceiled
+    real(dp) :: t6(6), hinv, v, w, dw, vol
+    logical :: converged, floored, ceiled, have_dx, want_tau
 
     nfail = 0
     nfloor = 0
     nceil = 0
     hratio_max = 0.0_dp
+    want_tau = (use_w2 == 2 .and. ntau == n)
     !$omp parallel if (nact >= 256) default(none) &
     !$omp shared(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo, node_hi, node_start, &
     !$omp        node_end, node_child, boxsize, periodic, ntab, tab, eta, htol, hmax, &
     !$omp        use_list, noff, nnb, nlist, slack, nmin, floored_flag, nact, act, nmax, &
-    !$omp        use_w2, w2, rho2) &
+    !$omp        use_w2, w2, rho2, want_tau, tau) &
     !$omp private(idx, d2, a, b, k, it, cap, nf, cnt, hh, hnew, radius, rs, drs, rhoh, f, df, ia, &
-    !$omp         cnt2, rs2, drs2, &
+    !$omp         cnt2, rs2, drs2, dxs, have_dx, t6, hinv, v, w, dw, vol, j, &
     !$omp         hlo, hhi, dx, hold, converged, floored, ceiled) reduction(+:nfail, nfloor, nceil) &
     !$omp reduction(max:hratio_max)
     cap = 256
-    allocate (idx(cap), d2(cap))
+    allocate (idx(cap), d2(cap), dxs(3, merge(cap, 1, want_tau)))
     !$omp do schedule(dynamic, 64)
     do ia = 1, nact
       a = act(ia)
       hold = h(a)
       hh = min(h(a), hmax)
       radius = 0.0_dp
+      have_dx = .false.
       if (use_list /= 0) then
-        ! the particle itself, then its candidates (distances, not squared)
+        ! the particle itself, then its candidates (distances, not squared; with want_tau
+        ! their separations too, for the IAD0 matrix at the solved h)
         if (nnb(a) + 1 > cap) then
           cap = 2*(nnb(a) + 1)
           deallocate (idx, d2)
           allocate (idx(cap), d2(cap))
+        end if
+        if (want_tau) then
+          if (nnb(a) + 1 > size(dxs, 2)) then
+            deallocate (dxs)
+            allocate (dxs(3, cap))
+          end if
+          dxs(:, 1) = 0.0_dp
         end if
         nf = 1
         idx(1) = a
@@ -142,11 +161,14 @@ contains
           nf = nf + 1
           idx(nf) = b
           d2(nf) = sqrt(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))
+          if (want_tau) dxs(:, nf) = dx
         end do
         radius = 2.0_dp*slack*hold
+        have_dx = want_tau
       end if
       converged = .false.
       do it = 1, newton_iter
+        if (2.0_dp*hh > radius) have_dx = .false.
         if (2.0_dp*hh > radius) call regather(search_slack*2.0_dp*hh, a, n, pos, nnode, node_lo, node_hi, node_start, &
                       node_end, node_child, boxsize, periodic, cap, idx, d2, nf, radius)
         call density_sums(ndim, hh, nf, idx, d2, n, mass, ntab, tab, rs, drs, cnt)
@@ -167,6 +189,7 @@ contains
       end do
       if (.not. converged) then
         ! f(h) rises from negative (only the self term) to positive (h large): bisect
+        have_dx = .false.
         hlo = hh
         hhi = hh
         do it = 1, 60
@@ -201,6 +224,7 @@ contains
       end if
       floored = .false.
       if (cnt < nmin .and. hh < hmax) then
+        have_dx = .false.          ! the floor may gather again
         call count_floor(nmin, hh, a, n, pos, nnode, node_lo, node_hi, node_start, node_end, &
                          node_child, boxsize, periodic, hmax, cap, idx, d2, nf, radius, floored)
         if (floored) then
@@ -216,7 +240,36 @@ contains
           nceil = nceil + 1
         end if
       end if
-      if (use_w2 /= 0) then
+      if (want_tau) then
+        ! the second sum and the IAD0 matrix at the solved h over the candidates within 2 h,
+        ! one table look-up for both (rho2 as density_sums has it, term for term; the self
+        ! term of the matrix is 0)
+        hinv = 1.0_dp/hh
+        rs2 = 0.0_dp
+        t6 = 0.0_dp
+        do j = 1, nf
+          v = d2(j)*hinv
+          if (v >= 2.0_dp) cycle
+          b = idx(j)
+          if (have_dx) then
+            dx = dxs(:, j)
+          else
+            dx = pos(:, a) - pos(:, b)
+            call min_image(dx, boxsize, periodic)
+          end if
+          call kernel_lookup(v, ntab, tab, w, dw)
+          rs2 = rs2 + w2(b)*w
+          vol = w2(b)*w
+          t6(1) = t6(1) + vol*dx(1)*dx(1)
+          t6(2) = t6(2) + vol*dx(2)*dx(2)
+          t6(3) = t6(3) + vol*dx(3)*dx(3)
+          t6(4) = t6(4) + vol*dx(1)*dx(2)
+          t6(5) = t6(5) + vol*dx(1)*dx(3)
+          t6(6) = t6(6) + vol*dx(2)*dx(3)
+        end do
+        rho2(a) = rs2*hinv**ndim
+        tau(:, a) = t6
+      else if (use_w2 /= 0) then
         call density_sums(ndim, hh, nf, idx, d2, n, w2, ntab, tab, rs2, drs2, cnt2)
         rho2(a) = rs2
       end if
@@ -238,10 +291,8 @@ contains
       nneigh(a) = cnt
     end do
     !$omp end do
-    deallocate (idx, d2)
+    deallocate (idx, d2, dxs)
     !$omp end parallel
-
-
   end subroutine density_h
 
   !> The summation density at the given h over the exact symmetric lists (continuity density,

@@ -45,15 +45,20 @@ contains
   !> diffusion, sph_density's continuity_diffusion, fused into this pass over the pairs): rate
   !> of the active particles gets that routine's d ln rho/dt, from ell = ln(rho/rho_sum) and
   !> qd = P/rho, summed over the same pairs in the same order (kappa = 0: rate untouched).
+  !> filter_lists /= 0: the active particles' lists are the step's supersets (no IAD0 pass
+  !> shrank them: the integrated density's tau is summed in the h solve) and this pass shrinks
+  !> them in place to the exact symmetric ones, r < 2 max(h_a, h_b) (sph_neighbours'
+  !> filter_pair, here with the r^2 the pair needs anyway), skipping the others: the same
+  !> pairs in the same order as on the exact lists, so the same sums bit for bit.
   subroutine hydro_forces_ve(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                              boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
                              alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt, &
-                             kappa, rho_sum, qd, rate)
+                             kappa, rho_sum, qd, rate, filter_lists)
     integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), beta_scaled, radial, nact
-    integer, intent(in) :: act(nact)
+    integer, intent(in) :: act(nact), filter_lists
     integer(8), intent(in) :: noff(n + 1)
-    integer, intent(in) :: nnb(n)
-    integer, intent(in) :: nlist(nl)
+    integer, intent(inout) :: nnb(n)
+    integer, intent(inout) :: nlist(nl)
     real(dp), intent(in) :: pos(3, n), vel(3, n), mass(n), rho(n), h(n), omega(n), pres(n), cs(n)
     real(dp), intent(in) :: cij(6, n), boxsize(3), tab(4, ntab), alpha, beta
     ! written for the active particles act(1:nact) only, as in sph_forces
@@ -71,7 +76,9 @@ contains
     integer :: ia
     real(dp) :: ma, mainv, xainv, rhoa, at, sig, rw, ramp
     real(dp) :: sd, ella, qa, wan, wbn, pax, xam, d1, d2, d3, dinv
-    logical :: std, diffuse, crossed
+    logical :: std, diffuse, crossed, filt
+    integer :: kept
+    real(dp) :: hm
 
     std = (scheme == SCHEME_STD)
     diffuse = (kappa > 0.0_dp)
@@ -80,6 +87,7 @@ contains
     ! crossed weights everywhere (amax < 0: the pair's s is 1 whatever its Atwood number):
     ! fpa = m_a P~_a X_b/X_a and fpb = (m_b^2 P~_b/X_b) X_a/m_a from per-particle factors
     crossed = (amax < 0.0_dp)
+    filt = (filter_lists /= 0)
     allocate (prho2(n), hinv(n), hnorm(n), ell(merge(n, 1, diffuse)), qx(merge(n, 1, crossed)))
     if (.not. diffuse) ell = 0.0_dp
     ! a substep with few active particles (block steps): the per-particle factors of only the
@@ -106,11 +114,11 @@ contains
     !$omp shared(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, boxsize, &
     !$omp        periodic, ntab, tab, alpha, beta, acc, dudt, mumax, prho2, std, hinv, hnorm, &
     !$omp        xv, amin, amax, ramp, alphas, beta_scaled, radial, vsig, nact, act, drhodt, &
-    !$omp        diffuse, kappa, rho_sum, ell, qd, rate, crossed, qx, few, need) &
+    !$omp        diffuse, kappa, rho_sum, ell, qd, rate, crossed, qx, few, need, filt) &
     !$omp private(a, b, k, xa, vxa, ha, hainv, pa, dx, dv, r2, r, &
     !$omp         ga, gb, gbar, vdotr, hab, mu, piab, acca, dua, mum, ca, hda, fpa, fpb, &
     !$omp         ma, mainv, xainv, rhoa, at, sig, rw, aab, bab, ia, vsa, wab, dra, &
-    !$omp         sd, ella, qa, wan, wbn, pax, xam, d1, d2, d3, dinv)
+    !$omp         sd, ella, qa, wan, wbn, pax, xam, d1, d2, d3, dinv, kept, hm)
     !$omp do schedule(static)
     do a = 1, n
       if (few) then
@@ -152,9 +160,17 @@ contains
         ella = ell(a)
         qa = qd(a)
       end if
+      kept = 0
       do k = noff(a) + 1, noff(a) + nnb(a)
         b = nlist(k)
         call pair_geometry(xa, pos(:, b), boxsize, periodic, dx, r2, r)
+        if (filt) then
+          ! filter_pair's test; b is written back at or before the entry it was read from
+          hm = 2.0_dp*max(ha, h(b))
+          if (.not. (r2 < hm*hm)) cycle
+          kept = kept + 1
+          nlist(noff(a) + kept) = b
+        end if
         call pair_gradients_w(std, dx, r, hainv, hda, ca, hinv(b), hnorm(b), cij(:, b), ntab, tab, &
                               ga, gb, wan, wbn)
         dv = vxa - vel(:, b)
@@ -203,6 +219,7 @@ contains
         if (diffuse) sd = sd + pair_ell_term(wan, wbn, mass(b), qa, qd(b), cs(a), cs(b), &
                                              ell(b) - ella, rhoa, rho(b), ha, h(b))
       end do
+      if (filt) nnb(a) = kept
       if (diffuse) rate(a) = ell_diffusion_rate(kappa, sd, qa)
       acc(:, a) = acca
       dudt(a) = dua

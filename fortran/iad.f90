@@ -16,13 +16,16 @@
 ! shrinks a superset neighbour list (built with slack) to the exact one, in place: each pair
 ! it visits goes through sph_neighbours' filter_pair (included here) with the r^2 the tau sum needs anyway,
 ! so the step saves a separate filtering pass. tau does not depend on it: pairs beyond
-! 2 h_a have W_ab(h_a) = 0.
+! 2 h_a have W_ab(h_a) = 0. iad_from_tau inverts a tau summed elsewhere: the integrated
+! density's, whose volumes are known before the h solve, so the count solve sums it over
+! the candidates it holds at the solved h (sph_density's density_h, use_w2 = 2) and the list
+! filter moves to the force pass (sph_forces_ve, filter_lists): no IAD pass over the lists.
 module sph_iad
   !$ use omp_lib
   use sph_kinds, only: dp, pi, SCHEME_STD, SCHEME_IAD0_VECTOR, SCHEME_HYBRID
   implicit none
   private
-  public :: iad_matrix, sym_eigen_extremes
+  public :: iad_matrix, iad_from_tau, sym_eigen_extremes
 
 contains
 
@@ -66,6 +69,64 @@ contains
     lmin = q + 2.0_dp*p*cos(phi + 2.0_dp*pi/3.0_dp)
   end subroutine sym_eigen_extremes
 
+
+  !> c from the summed tau of one particle (t: sum_b V_b r r^T W_ab(h_a), before the 1/h_a^d),
+  !> and its fall-back: the vector form for the vector and std schemes (use_vector on entry),
+  !> for a tiny group (few: too few particles in tau's sum: flagged), where hybrid's beta is
+  !> below beta0, and where tau/tau^a is ill-conditioned (cond_min >= 0: flagged, fallback 1).
+  pure subroutine iad_invert(ndim, scheme, tau_coef, beta0, cond_min, few, ha, use_vector, t, c, fallback)
+    integer, intent(in) :: ndim, scheme
+    real(dp), intent(in) :: tau_coef, beta0, cond_min, ha
+    logical, intent(in) :: few
+    logical, intent(inout) :: use_vector
+    real(dp), intent(inout) :: t(6)
+    real(dp), intent(out) :: c(6)
+    integer, intent(out) :: fallback
+    real(dp) :: tau_an, hinv, lmin, lmax, det, cof(6)
+    tau_an = tau_coef*ha**2
+    hinv = 1.0_dp/ha
+    fallback = 0
+    if (.not. use_vector .and. few) then
+      ! a tiny group (itself and its exact list, the pairs tau sums): too few for the tensor
+      use_vector = .true.
+      fallback = 1
+    end if
+    if (.not. use_vector) then
+      t = t*hinv**ndim
+      if (ndim == 2) then
+        t(3) = 0.0_dp
+        t(5:6) = 0.0_dp
+      end if
+      if (scheme == SCHEME_HYBRID) use_vector = (t(1) + t(2) + t(3))/(ndim*tau_an) < beta0
+      if (.not. use_vector) then
+        call sym_eigen_extremes(ndim, t/tau_an, lmin, lmax)
+        if (cond_min >= 0.0_dp .and. .not. (lmin > 0.0_dp .and. lmin >= cond_min*lmax)) then
+          ! also catches NaN: singular or nearly so -> recover with the vector form
+          use_vector = .true.
+          fallback = 1
+        end if
+      end if
+    end if
+    if (use_vector) then
+      c(1:3) = 1.0_dp/tau_an
+      c(4:6) = 0.0_dp
+      if (ndim == 2) c(3) = 0.0_dp
+    else if (ndim == 2) then
+      det = t(1)*t(2) - t(4)**2
+      c = [t(2)/det, t(1)/det, 0.0_dp, -t(4)/det, 0.0_dp, 0.0_dp]
+    else
+      ! inverse of a symmetric 3x3 by cofactors
+      cof(1) = t(2)*t(3) - t(6)**2
+      cof(2) = t(1)*t(3) - t(5)**2
+      cof(3) = t(1)*t(2) - t(4)**2
+      cof(4) = t(5)*t(6) - t(4)*t(3)
+      cof(5) = t(4)*t(6) - t(5)*t(2)
+      cof(6) = t(4)*t(5) - t(1)*t(6)
+      det = t(1)*cof(1) + t(4)*cof(4) + t(5)*cof(5)
+      c = cof/det
+    end if
+  end subroutine iad_invert
+
   subroutine iad_matrix(n, ndim, pos, mass, rho, h, noff, nnb, nlist, nl, boxsize, periodic, ntab, &
                         tab, scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, fallback, &
                         nfallback, nact, act)
@@ -81,7 +142,7 @@ contains
     integer, intent(out) :: nfallback
     integer :: a, b, ia
     integer(8) :: k
-    real(dp) :: t(6), dx(3), r2, hinv, v, w, dw, vol, tau_an, lmin, lmax, det, cof(6)
+    real(dp) :: t(6), dx(3), r2, hinv, v, w, dw, vol
     logical :: use_vector, keep
     integer :: kept
     real(dp), allocatable :: volb(:)
@@ -94,12 +155,10 @@ contains
     !$omp shared(n, ndim, pos, mass, rho, h, noff, nnb, nlist, boxsize, periodic, ntab, tab, &
     !$omp        scheme, tau_coef, beta0, cond_min, min_neigh, filter_lists, cij, fallback, volb, &
     !$omp        nact, act) &
-    !$omp private(ia, a, b, k, t, dx, r2, hinv, v, w, dw, vol, tau_an, lmin, lmax, det, cof, &
-    !$omp         use_vector, keep, kept) reduction(+:nfallback)
+    !$omp private(ia, a, b, k, t, dx, r2, hinv, v, w, dw, vol, use_vector, keep, kept) &
+    !$omp reduction(+:nfallback)
     do ia = 1, nact
       a = act(ia)
-      tau_an = tau_coef*h(a)**2
-      fallback(a) = 0
       use_vector = (scheme == SCHEME_IAD0_VECTOR .or. scheme == SCHEME_STD)
       hinv = 1.0_dp/h(a)
       t = 0.0_dp
@@ -128,50 +187,42 @@ contains
         end do
         if (filter_lists /= 0) nnb(a) = kept
       end if
-      if (.not. use_vector .and. nnb(a) + 1 < min_neigh) then
-        ! a tiny group (itself and its exact list, the pairs tau sums): too few for the tensor
-        use_vector = .true.
-        fallback(a) = 1
-        nfallback = nfallback + 1
-      end if
-      if (.not. use_vector) then
-        t = t*hinv**ndim
-        if (ndim == 2) then
-          t(3) = 0.0_dp
-          t(5:6) = 0.0_dp
-        end if
-        if (scheme == SCHEME_HYBRID) use_vector = (t(1) + t(2) + t(3))/(ndim*tau_an) < beta0
-        if (.not. use_vector) then
-          call sym_eigen_extremes(ndim, t/tau_an, lmin, lmax)
-          if (cond_min >= 0.0_dp .and. .not. (lmin > 0.0_dp .and. lmin >= cond_min*lmax)) then
-            ! also catches NaN: singular or nearly so -> recover with the vector form
-            use_vector = .true.
-            fallback(a) = 1
-            nfallback = nfallback + 1
-          end if
-        end if
-      end if
-      if (use_vector) then
-        cij(1:3, a) = 1.0_dp/tau_an
-        cij(4:6, a) = 0.0_dp
-        if (ndim == 2) cij(3, a) = 0.0_dp
-      else if (ndim == 2) then
-        det = t(1)*t(2) - t(4)**2
-        cij(:, a) = [t(2)/det, t(1)/det, 0.0_dp, -t(4)/det, 0.0_dp, 0.0_dp]
-      else
-        ! inverse of a symmetric 3x3 by cofactors
-        cof(1) = t(2)*t(3) - t(6)**2
-        cof(2) = t(1)*t(3) - t(5)**2
-        cof(3) = t(1)*t(2) - t(4)**2
-        cof(4) = t(5)*t(6) - t(4)*t(3)
-        cof(5) = t(4)*t(6) - t(5)*t(2)
-        cof(6) = t(4)*t(5) - t(1)*t(6)
-        det = t(1)*cof(1) + t(4)*cof(4) + t(5)*cof(5)
-        cij(:, a) = cof/det
-      end if
+      call iad_invert(ndim, scheme, tau_coef, beta0, cond_min, nnb(a) + 1 < min_neigh, h(a), &
+                      use_vector, t, cij(:, a), fallback(a))
+      nfallback = nfallback + fallback(a)
     end do
     !$omp end parallel do
     deallocate (volb)
   end subroutine iad_matrix
+
+  !> iad_matrix's c and fall-back for the particles act(1:nact) from their tau summed
+  !> elsewhere (sph_density's density_h with use_w2 = 2: the integrated density's volumes
+  !> known before the h solve, tau is summed over the solve's candidates at the solved h);
+  !> nsum(a): the particles in that sum (itself and those within 2 h_a), which the tiny-group
+  !> fall-back counts. The lists are not read (their filter is the force pass's).
+  subroutine iad_from_tau(n, ndim, h, tau, nsum, scheme, tau_coef, beta0, cond_min, min_neigh, &
+                          cij, fallback, nfallback, nact, act)
+    integer, intent(in) :: n, ndim, scheme, min_neigh, nact, act(nact), nsum(n)
+    real(dp), intent(in) :: h(n), tau(6, n), tau_coef, beta0, cond_min
+    real(dp), intent(inout) :: cij(6, n)
+    integer, intent(inout) :: fallback(n)
+    integer, intent(out) :: nfallback
+    integer :: a, ia
+    real(dp) :: t(6)
+    logical :: use_vector
+    nfallback = 0
+    !$omp parallel do if (nact >= 2048) schedule(static) default(none) &
+    !$omp shared(n, ndim, h, tau, nsum, scheme, tau_coef, beta0, cond_min, min_neigh, cij, &
+    !$omp        fallback, nact, act) private(ia, a, t, use_vector) reduction(+:nfallback)
+    do ia = 1, nact
+      a = act(ia)
+      use_vector = (scheme == SCHEME_IAD0_VECTOR .or. scheme == SCHEME_STD)
+      t = tau(:, a)
+      call iad_invert(ndim, scheme, tau_coef, beta0, cond_min, nsum(a) < min_neigh, h(a), &
+                      use_vector, t, cij(:, a), fallback(a))
+      nfallback = nfallback + fallback(a)
+    end do
+    !$omp end parallel do
+  end subroutine iad_from_tau
 
 end module sph_iad

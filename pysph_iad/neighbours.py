@@ -91,6 +91,7 @@ class NeighbourSearch:
         self.nmax = 0
         self.nceil = 0
         self._one = np.zeros(0)      # the unused second-sum arrays of density()
+        self._tau1 = np.zeros((6, 1), order="F")     # ... and its unused IAD0 sums
         self._n = -1
         self._nlist = np.zeros(0, dtype=np.int32)
         self.nnode = 0
@@ -185,14 +186,19 @@ class NeighbourSearch:
 
     def density(self, state: ParticleState, use_lists: bool = False,
                 weights: np.ndarray | None = None, act: np.ndarray | None = None,
-                second: tuple[np.ndarray, np.ndarray] | None = None) -> int:
+                second: tuple[np.ndarray, np.ndarray] | None = None,
+                tau: np.ndarray | None = None) -> int:
         """rho, h, Omega; with use_lists the candidates come from the superset lists built by
         lists(slack=SLACK) with the previous h. Returns the number of failures;
         self.hratio_max is max(h_new/h_old). ``weights`` (default: the masses) are summed in
         their place: with the estimator X of generalised volumes, state.rho receives
         k = sum X W and h, Omega are those of V = X/k. ``act``: the particles solved for
         (1-based int32; all by default), the others keep theirs. ``second`` = (w2, out):
-        also out[a] = sum_b w2_b W(r_ab, h_a) at each solved h (in the same pass)."""
+        also out[a] = sum_b w2_b W(r_ab, h_a) at each solved h (in the same pass); with it,
+        ``tau`` (6, N, Fortran order) receives the IAD0 sums with the volumes w2 at that h
+        (before the 1/h^d: ``fortran iad_from_tau``'s input)."""
+        if tau is not None and (second is None or tau.shape != (6, state.n)):
+            raise ValueError("density: tau needs second = (w2, out) and the shape (6, N)")
         if not use_lists:
             self.nnb[:] = 0
         if second is None and self._one.shape != (state.n,):
@@ -206,8 +212,10 @@ class NeighbourSearch:
             self.node_child, self.domain.boxsize, self.domain.periodic, self.kernel.table, self.eta,
             self.h_tol, self.hmax, int(use_lists),
             self.noff, self.nnb, self._nlist if self._nlist.size else np.zeros(1, np.int32), SLACK,
-            self.nmin, self.floored, act, self.nmax, int(second is not None),
-            *(second if second is not None else (self._one, self._one)))
+            self.nmin, self.floored, act, self.nmax,
+            0 if second is None else (2 if tau is not None else 1),
+            *(second if second is not None else (self._one, self._one)),
+            tau if tau is not None else self._tau1)
         self.hratio_max = float(ratio)
         self.nfloor = int(nfloor)
         self.nceil = int(nceil)

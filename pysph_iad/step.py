@@ -263,6 +263,11 @@ class Step:
         if halo == "auto":      # the softening correction sums the neighbours' zeta
             halo = "solved" if softened else "predicted"
         self.halo = halo == "solved"
+        #: this evaluation's IAD0 sums came from the h solve (``fused_tau``), and the active
+        #: particles' lists are still supersets for the first term to shrink
+        self._tau = np.zeros((0, 6)).T
+        self._tau_ready = False
+        self._filter_pending = False
         #: the particles whose geometry the last partial evaluation solved (active + halo,
         #: 1-based int32; None outside partial evaluations)
         self.geo_act: np.ndarray | None = None
@@ -331,7 +336,21 @@ class Step:
     def geometry(self) -> Geometry:
         return Geometry(self.kernel, self.domain, self.search, self.cij, self.gradient.id,
                         self.volume, self.xv if self.volume is not None else None, self.act,
-                        self.geo_act, self.continuity)
+                        self.geo_act, self.continuity, filter_lists=self._filter_pending)
+
+    @property
+    def fused_tau(self) -> bool:
+        """Whether the integrator's evaluations sum the IAD0 matrix in the h solve instead of a
+        pass of its own over the lists: the integrated density with generalised volumes and h
+        from the count (its volumes X_b are known before the solve, and the solve holds each
+        particle's candidates at the solved h: ``fortran/density.f90`` use_w2 = 2, the same
+        sums as the IAD pass's), a tensor scheme, no solved halo (the force pass, which then
+        shrinks the superset lists, visits the active particles only) and a first term whose
+        pair loop can shrink them (the hydro term). Measured on the 32^3 Sedov: the IAD pass
+        cost 24 ms of a 166 ms global evaluation, 15 of them its walk over the lists."""
+        return (self.continuity and self.continuity_h == "count" and self.volume is not None
+                and self.gradient.scheme in ("iad0", "hybrid") and not self.halo
+                and bool(self.terms) and self.terms[0].filters_lists)
 
     # --- the phases, each usable alone (tests and benchmarks call them) -----------------
     def iad(self, state: ParticleState, filter_lists: bool = True) -> int:
@@ -503,7 +522,13 @@ class Step:
             state.volume[:] = state.mass / rho_int
             self.xv = xv = self.volume.estimator_of(state)
             k = np.zeros(state.n)
-            nfail = s.density(state, use_lists=True, act=geo_act, second=(xv, k))
+            tau = None
+            if self.fused_tau:          # the IAD0 sums with the volumes X, in the same pass
+                if self._tau.shape != (6, state.n):
+                    self._tau = np.zeros((state.n, 6)).T
+                tau = self._tau
+            nfail = s.density(state, use_lists=True, act=geo_act, second=(xv, k), tau=tau)
+            self._tau_ready = tau is not None
             state.rho_sum[sel] = k[sel] * (state.mass[sel] / xv[sel])
         else:
             nfail = s.density(state, use_lists=True, act=geo_act)
@@ -570,8 +595,32 @@ class Step:
         if state.has("cij"):     # block steps: the coefficients live in the state (tree order)
             self.cij = state.cij.T
         t0 = time.perf_counter()
-        nfall = self.iad(state, filter_lists=not exact)
+        if self._tau_ready:
+            nfall = self._iad_from_tau(state)
+            self._filter_pending = not exact       # the hydro term's pair loop shrinks them
+        else:
+            nfall = self.iad(state, filter_lists=not exact)
         t["iad"] = time.perf_counter() - t0
+        return nfall
+
+    def _iad_from_tau(self, state: ParticleState) -> int:
+        """``iad``'s coefficients from the sums of the h solve (``fused_tau``): the inversion
+        and the fall-backs, with the tiny-group test on the particles in each sum (the
+        solve's count: itself and those within 2 h_a, the pairs tau has)."""
+        if self.cij.shape[1] != state.n:
+            self.cij = np.zeros((state.n, 6)).T
+        act = self.geo_act
+        if act is None:
+            act = np.arange(1, state.n + 1, dtype=np.int32)
+        nfall = int(_core.iad_from_tau(
+            self.domain.ndim, state.h, self._tau, state.nneigh, self.gradient.id,
+            self.kernel.tau_coef, self.gradient.beta0,
+            self.gradient.iad_cond_min if self.iad_guard else -1.0,
+            self.iad_min_neigh if self.iad_guard else 0, self.cij, state.iad_fallback, act))
+        xv = self.xv            # the weights X_b V_a/X_a, as in iad()
+        sel = act - 1
+        sel = sel[state.iad_fallback[sel] == 0]
+        self.cij[:, sel] *= xv[sel] * state.rho[sel] / state.mass[sel]
         return nfall
 
     def _kept_geometry(self, state: ParticleState, t: dict[str, float]) -> int:
@@ -622,6 +671,7 @@ class Step:
             state.u_pred[:] = state.u
         t: dict[str, float] = {}
         self.act = self.geo_act = None
+        self._tau_ready = self._filter_pending = False
         if partial:
             t0 = time.perf_counter()
             # the state in tree order before the active list

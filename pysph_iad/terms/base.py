@@ -70,6 +70,10 @@ class Geometry:
     #: ones), which is no pair divergence: its change of the softened E_pot has no force to
     #: pay for it, and the gravity term returns it to u (energy exact)
     extra_drhodt: np.ndarray | None = None
+    #: the active particles' lists are still the step's supersets (the IAD0 matrix was summed
+    #: in the h solve, ``Step.fused_tau``, so no IAD pass shrank them): the first term, one
+    #: with ``filters_lists``, shrinks them in its pair loop and sets this False
+    filter_lists: bool = False
 
     def continuity_x(self, state) -> np.ndarray:
         """The continuity form's pair weights X (``Step.continuity_x``): m/rho with standard
@@ -97,6 +101,9 @@ class Term(ABC):
     fields: tuple[str, ...] = ()
     moves_particles: bool = True
     sets_rates: bool = False
+    #: its pair loop can shrink superset lists to the exact ones as it goes
+    #: (``Geometry.filter_lists``): the step then needs no IAD pass over the lists
+    filters_lists: bool = False
 
     @abstractmethod
     def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:

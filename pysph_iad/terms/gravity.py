@@ -91,7 +91,7 @@ class SelfGravity(Term):
                      state.omega, pg, state.cs, geo.cij, s.noff, s.nnb, s.nlist, d.boxsize,
                      d.periodic, geo.kernel.table, geo.scheme_id, 0.0, 0.0, acc.T, np.zeros(n),
                      np.zeros(n), ones, 0, 0, 1, geo.continuity_x(state), -1.0, -1.0,
-                     scratch, geo.active(n), np.zeros(n), 0.0, scratch, scratch, scratch)
+                     scratch, geo.active(n), np.zeros(n), 0.0, scratch, scratch, scratch, 0)
         return acc
 
     def _apply_active(self, state: ParticleState, geo: Geometry) -> None:

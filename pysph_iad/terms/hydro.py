@@ -66,6 +66,7 @@ class Hydro(Term):
     name = "hydro"
     phase = "forces"
     sets_rates = True
+    filters_lists = True
 
     def __post_init__(self) -> None:
         if self.switch not in ("none", "cullen_dehnen"):
@@ -143,7 +144,8 @@ class Hydro(Term):
                      self.beta, state.acc.T, state.dudt, self.mumax, alphas,
                      int(self.switched and self.beta_scaling), int(self.direction == "radial"),
                      vmode, xv, amin, amax, self.vsig, geo.active(state.n), drhodt,
-                     self.diffusion if diffuse else 0.0, rho_sum, q, rate)
+                     self.diffusion if diffuse else 0.0, rho_sum, q, rate, int(geo.filter_lists))
+        geo.filter_lists = False
         if geo.continuity and (self.diffusion > 0.0 or self.relaxation > 0.0):
             extra = np.zeros(state.n)
             if diffuse:
