@@ -90,6 +90,7 @@ def main() -> None:
         glob.append(time.perf_counter() - t0)
     t_glob = statistics.median(glob)
     us_glob = 1e6 * t_glob / n
+    nb_glob = float(step.search.nnb.mean())       # the global evaluation's mean list length
     ns_pair_glob = 1e9 * t_glob / float(step.search.nnb.sum())
     print(f"Sedov {args.nside}^3 ({cfg.sph.method_label}, halo {args.halo}) at t = {state0.time:.3g}, "
           f"{args.threads} threads: a global evaluation {1e3 * t_glob:.1f} ms = {us_glob:.2f} us "
@@ -151,7 +152,7 @@ def main() -> None:
               f" {med['pairs'] / nact:6.0f} {ns_pair / ns_pair_glob:10.2f}", flush=True)
     print(f"(phases in ms, medians; ratio: us per active update over the global evaluation's us per "
           f"particle (targets: <= 1.5 from 100% to 10%, <= 3 at 1%); nb/upd: the active particles' "
-          f"mean list length (the global evaluation's: {step.search.nnb.mean():.0f}); ratio/pair: "
+          f"mean list length (the global evaluation's: {nb_glob:.0f}); ratio/pair: "
           f"the same ratio per list entry, which the active particles' longer lists do not move)")
     _ = LEVELS
 

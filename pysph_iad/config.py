@@ -381,7 +381,7 @@ class TimestepConfig:
         doc="Individual time steps: where either particle of a pair would change its density by "
         "more than this fraction over its step (abs(d ln rho/dt) dt_limit), the pair's factor is 1 "
         "instead of limiter: the two take the same level (0: never). The young blast's energy "
-        "error is made by such pairs on neighbouring levels (README \"Time to solution\").")
+        "error is made by such pairs on neighbouring levels (README \"Time to solution against Phantom and SWIFT\").")
     halo: str = param("auto", choices=("auto", "predicted", "solved"),
         doc="Individual time steps, the inactive neighbours an active particle reads: "
         "'predicted' (h, rho and the IAD coefficients drifted with the particle's last drho/dt, "

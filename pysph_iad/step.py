@@ -259,7 +259,7 @@ class Step:
         #: IAD coefficients of the inactive particles in the active ones' lists (the *halo*),
         #: so that the pairs the active particles sum over read a neighbour's geometry at the
         #: current positions; False ('predicted', the default) reads the neighbours' drifted
-        #: geometry, as Phantom and GADGET do (README "Time to solution")
+        #: geometry, as Phantom and GADGET do (README "Time to solution against Phantom and SWIFT")
         if halo == "auto":      # the softening correction sums the neighbours' zeta
             halo = "solved" if softened else "predicted"
         self.halo = halo == "solved"

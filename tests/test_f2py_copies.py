@@ -34,8 +34,8 @@ def test_force_evaluation_copies_nothing(capfd, scheme, case) -> None:
         # the count ceiling off: on this core of 1e4 contrast with unit random velocities
         # the particles around the core it lowers (their kernels' edge in the core) heat, then
         # cool, at 1e6 per unit time, and the iad0 step (twice the uncapped one) drives two of
-        # them below u = 0 (README "Time to solution", the ceiling's limits); this test is
-        # about the copies f2py would make, which the ceiling's path shares
+        # them below u = 0 (README "Time to solution against Phantom and SWIFT", the ceiling's
+        # limits); this test is about the copies f2py would make, which the ceiling's path shares
         state, s = clustered_state(1000, seed=5), solver(3, scheme, periodic=False, nb=50,
                                                          sph={"nb_ceiling": 0.0})
     capfd.readouterr()
