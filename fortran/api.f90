@@ -146,7 +146,8 @@ end subroutine update_hmax
 subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, node_lo, node_hi, &
                    node_start, node_end, node_child, boxsize, periodic, ntab, tab, eta, &
                    htol, hmax, use_list, noff, nnb, nl, nlist, slack, nfail, hratio_max, nmin, &
-                   nfloor, floored, nact, act, nmax, nceil, use_w2, w2, rho2, ntau, tau)
+                   nfloor, floored, nact, act, nmax, nceil, use_w2, w2, rho2, ntau, tau, &
+                   ncollapse, collapsed)
   ! nmax: the neighbour-count ceiling (0: none); nceil: how many particles it lowered
   ! (floored(a) = 2 for those); use_w2 /= 0: rho2 = sum_b w2_b W(r_ab, h_a) at the solved h;
   ! use_w2 = 2 and ntau = n: also tau = the IAD0 sums with the volumes w2 at that h (before the
@@ -174,11 +175,13 @@ subroutine density(n, ndim, pos, mass, h, rho, omega, nneigh, maxnode, nnode, no
   real(8), intent(inout) :: rho2(n)
   integer, intent(in) :: ntau
   real(8), intent(inout) :: tau(6, ntau)
+  ! the solve's collapse to h -> 0 (sph_density): how many, and the largest such index
+  integer, intent(out) :: ncollapse, collapsed
   call density_h(n, ndim, pos, mass, h, rho, omega, nneigh, nnode, node_lo(:, 1:nnode), &
                  node_hi(:, 1:nnode), node_start(1:nnode), node_end(1:nnode), &
                  node_child(:, 1:nnode), boxsize, periodic, ntab, tab, eta, htol, hmax, &
                  use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, nmin, nfloor, floored, nact, act, &
-                 nmax, nceil, use_w2, w2, rho2, ntau, tau)
+                 nmax, nceil, use_w2, w2, rho2, ntau, tau, ncollapse, collapsed)
 end subroutine density
 
 subroutine density_at_h(n, ndim, pos, mass, h, noff, nnb, nl, nlist, boxsize, periodic, ntab, tab, &

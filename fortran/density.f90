@@ -76,7 +76,7 @@ contains
                        node_start, node_end, node_child, boxsize, periodic, ntab, tab, &
                        eta, htol, hmax, use_list, noff, nnb, nlist, nl, slack, nfail, hratio_max, &
                        nmin, nfloor, floored_flag, nact, act, nmax, nceil, use_w2, w2, rho2, &
-                       ntau, tau)
+                       ntau, tau, ncollapse, collapsed)
     integer, intent(in) :: n, ndim, nnode, ntab, use_list, nl, nmin
     ! the neighbour-count ceiling (0: none) and how many particles it lowered
     integer, intent(in) :: nmax
@@ -91,6 +91,11 @@ contains
     ! the candidates this pass holds (no second pass over the lists: the volumes of an integrated
     ! density are known before the h solve, as those of a summation density are not)
     integer, intent(in) :: use_w2, ntau
+    ! the collapse of the solve to h -> 0: particles whose own kernel value (with those at zero
+    ! distance) holds rho h^d = m eta^d alone, so that no h > 0 solves it (coincident
+    ! particles, or nb at or below the kernel's nb_min: pysph_iad/kernel_norms.py); their count
+    ! and the largest such particle's index (0: none)
+    integer, intent(out) :: ncollapse, collapsed
     real(dp), intent(in) :: w2(n)
     real(dp), intent(inout) :: rho2(n), tau(6, ntau)
     ! the particles solved for (1-based); the others keep h, rho, omega, nneigh (block steps)
@@ -110,12 +115,14 @@ contains
     integer :: a, b, it, cap, nf, cnt, ia, cnt2, j
     integer(8) :: k
     real(dp) :: hh, hnew, radius, rs, drs, rhoh, f, df, hlo, hhi, dx(3), hold, rs2, drs2
-    real(dp) :: t6(6), hinv, v, w, dw, vol
+    real(dp) :: t6(6), hinv, v, w, dw, vol, m0
     logical :: converged, floored, ceiled, have_dx, want_tau
 
     nfail = 0
     nfloor = 0
     nceil = 0
+    ncollapse = 0
+    collapsed = 0
     hratio_max = 0.0_dp
     want_tau = (use_w2 == 2 .and. ntau == n)
     !$omp parallel if (nact >= 256) default(none) &
@@ -125,8 +132,8 @@ contains
     !$omp        use_w2, w2, rho2, want_tau, tau) &
     !$omp private(idx, d2, a, b, k, it, cap, nf, cnt, hh, hnew, radius, rs, drs, rhoh, f, df, ia, &
     !$omp         cnt2, rs2, drs2, dxs, have_dx, t6, hinv, v, w, dw, vol, j, &
-    !$omp         hlo, hhi, dx, hold, converged, floored, ceiled) reduction(+:nfail, nfloor, nceil) &
-    !$omp reduction(max:hratio_max)
+    !$omp         hlo, hhi, dx, hold, converged, floored, ceiled, m0) &
+    !$omp reduction(+:nfail, nfloor, nceil, ncollapse) reduction(max:hratio_max, collapsed)
     cap = 256
     allocate (idx(cap), d2(cap), dxs(3, merge(cap, 1, want_tau)))
     !$omp do schedule(dynamic, 64)
@@ -272,6 +279,18 @@ contains
       else if (use_w2 /= 0) then
         call density_sums(ndim, hh, nf, idx, d2, n, w2, ntab, tab, rs2, drs2, cnt2)
         rho2(a) = rs2
+      end if
+      if (hh < 0.5_dp*hold .or. cnt <= 1) then
+        ! a solve that shrank h, or a kernel that holds only the particle: is it the collapse?
+        ! (the mass at zero distance times W(0) against m eta^d, independent of h)
+        m0 = 0.0_dp
+        do j = 1, nf
+          if (d2(j) == 0.0_dp) m0 = m0 + mass(idx(j))
+        end do
+        if (m0*tab(1, 1) >= mass(a)*eta**ndim) then
+          ncollapse = ncollapse + 1
+          collapsed = max(collapsed, a)
+        end if
       end if
       h(a) = hh
       hratio_max = max(hratio_max, hh/hold)

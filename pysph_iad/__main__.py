@@ -15,12 +15,26 @@ from pysph_iad.errors import PysphError
 from pysph_iad.studies import COMMANDS as STUDY_COMMANDS, command as study_command
 
 RUN_USAGE = """\
-python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT] [--max-steps K] [--ignore-memory]
+python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT [--allow-changes]] [--max-steps K] [--ignore-memory]
                              (NAMELIST: a file, or a shipped scene's name, e.g. sedov)"""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its error as one line (the usage block is for --help, not for a typo)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"pysph_iad: error: {message} (--help: the usage)\n")
+
+
+def _folder(text: str) -> Path:
+    """A folder argument: an empty one (which would be the current folder) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty folder name (give a folder, e.g. runs/sedov)")
+    return Path(text)
+
+
 def _run_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="python -m pysph_iad", usage=USAGE,
         description="Run an SPH scene described by a Fortran namelist (see inputs/ and the README).")
     p.add_argument("namelist", type=Path,
@@ -28,12 +42,15 @@ def _run_parser() -> argparse.ArgumentParser:
                    "of a shipped one (e.g. sedov; `python -m pysph_iad list` shows them)")
     p.add_argument("--threads", type=int, default=None, metavar="N",
                    help="OpenMP threads (default: &run threads, else OMP_NUM_THREADS)")
-    p.add_argument("--output", type=Path, default=None, metavar="DIR",
+    p.add_argument("--output", type=_folder, default=None, metavar="DIR",
                    help="output folder (default: &output dir, else output/<scene>)")
     p.add_argument("--restart", type=Path, default=None, metavar="SNAPSHOT",
                    help="continue from this snapshot (a run's own HDF5 output)")
     p.add_argument("--max-steps", type=int, default=None, metavar="K",
                    help="stop after K steps (overrides &run max_steps)")
+    p.add_argument("--allow-changes", action="store_true",
+                   help="with --restart: go on although the namelist changes keys of the "
+                   "snapshot's run beyond its length, time stepping and outputs")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--ignore-memory", action="store_true",
                    help="run even if the estimated memory exceeds the available memory")
@@ -133,7 +150,8 @@ def _run(argv: list[str]) -> int:
         raise PysphError(f"--max-steps {a.max_steps}: must be >= 0 (0: no limit)")
     from pysph_iad.driver import run
     run(cfg, output_dir=a.output, restart=a.restart, threads=a.threads, quiet=a.quiet,
-        max_steps=a.max_steps or None, check_memory=not a.ignore_memory)
+        max_steps=a.max_steps or None, check_memory=not a.ignore_memory,
+        allow_changes=a.allow_changes)
     return 0
 
 

@@ -1,6 +1,7 @@
 """The run loop: set-up or restart, steps, snapshots, diagnostics, progress, final report."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -11,7 +12,7 @@ import numpy as np
 
 from pysph_iad.config import Config
 from pysph_iad.edges import check_memory, check_output_dir, remove_stale_temporaries
-from pysph_iad.loader import config_to_namelist_text
+from pysph_iad.loader import config_from_text, config_to_namelist_text
 from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile, conserved
 from pysph_iad.errors import PysphError, RuntimeFailure, UnstableRun
 from pysph_iad import blocksteps
@@ -79,11 +80,48 @@ class RunResult:
     t_book: float = 0.0
 
 
+#: what a restart may change from the snapshot's namelist: the run's length and step limits,
+#: the time integration's criteria and the outputs (every other key sets the equations, the
+#: method or the scene, which a restart would silently switch: refused unless allowed)
+RESTART_MAY_CHANGE = {"run": ("t_end", "max_steps", "dt_floor", "threads"), "timestep": None,
+                      "output": None}
+
+
+def restart_changes(cfg: Config, snapshot_text: str) -> list[str]:
+    """'&group key: snapshot value -> namelist value' for every key that differs between the
+    snapshot's stored namelist and ``cfg`` outside RESTART_MAY_CHANGE (an unreadable stored
+    text: one line saying so)."""
+    if not snapshot_text.strip():
+        return []
+    try:
+        old = config_from_text(snapshot_text, "<the snapshot's namelist>")
+    except PysphError as exc:
+        return [f"the snapshot's stored namelist no longer loads ({exc})"]
+    out: list[str] = []
+    new_groups, old_groups = cfg.groups(), old.groups()
+    for g in sorted(set(new_groups) | set(old_groups)):
+        free = RESTART_MAY_CHANGE.get(g, ())
+        if free is None:
+            continue
+        a, b = old_groups.get(g), new_groups.get(g)
+        if a is None or b is None:
+            out.append(f"&{g}: only in the {'namelist' if a is None else 'snapshot'}")
+            continue
+        for f in dataclasses.fields(b):
+            if f.name in free:
+                continue
+            va, vb = getattr(a, f.name), getattr(b, f.name)
+            if va != vb:
+                out.append(f"&{g} {f.name}: {va!r} -> {vb!r}")
+    return out
+
+
 class Run:
     def __init__(self, cfg: Config, output_dir: Path | None = None, quiet: bool = False,
-                 check_memory: bool = True) -> None:
+                 check_memory: bool = True, allow_changes: bool = False) -> None:
         self.cfg = cfg
         self.check_memory = check_memory
+        self.allow_changes = allow_changes
         self.outdir = Path(output_dir) if output_dir is not None else cfg.output_dir
         self.quiet = quiet
         self.step = Step.from_config(cfg)
@@ -144,6 +182,18 @@ class Run:
             block_fields = blocksteps.bin_fields(self.step) if self.individual and not from_global else ()
             state, meta = read_snapshot(restart, (*self.step.fields, *self.scene.fields,
                                                   *(f for f in block_fields if f != "active")))
+            changes = restart_changes(cfg, meta.namelist_text)
+            if changes and not self.allow_changes:
+                raise PysphError(
+                    f"--restart {restart}: the namelist changes what the snapshot's run computes ("
+                    + "; ".join(changes) + "); restart with the namelist it was written with, "
+                    "or pass --allow-changes to go on with the new settings")
+            if changes:
+                self.log(f"restart with changed settings (--allow-changes): {'; '.join(changes)}")
+            if state.time >= cfg.run.t_end * (1.0 - 1e-12):
+                raise PysphError(f"--restart {restart}: the snapshot is at t = {state.time:.6g}, at "
+                                 f"or past &run t_end = {cfg.run.t_end:.6g}: nothing to do, nothing "
+                                 "written (raise t_end to go on)")
             if self.check_memory:
                 check_memory(cfg, state.n)
         check_output_dir(self.outdir)            # before any work: a clear line, not a traceback
@@ -390,10 +440,10 @@ def duration(seconds: float) -> str:
 
 def run(cfg: Config, output_dir: Path | None = None, restart: Path | None = None,
         threads: int | None = None, quiet: bool = False, max_steps: int | None = None,
-        check_memory: bool = True) -> RunResult:
+        check_memory: bool = True, allow_changes: bool = False) -> RunResult:
     nthreads = threads if threads is not None else cfg.run.threads
     set_threads(nthreads)
-    return Run(cfg, output_dir, quiet, check_memory).execute(restart, max_steps)
+    return Run(cfg, output_dir, quiet, check_memory, allow_changes).execute(restart, max_steps)
 
 
 def main_run(cfg: Config, **kw) -> int:

@@ -54,6 +54,7 @@ Example::
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,6 +65,7 @@ from pysph_iad.config import SphConfig
 from pysph_iad.eos import EquationOfState
 from pysph_iad.errors import RuntimeFailure
 from pysph_iad.gravity import G_CGS, Gravity
+from pysph_iad.kernel_norms import central_value, nb_min, nb_problem
 from pysph_iad.kernels import Kernel, eta_from_nb
 from pysph_iad.neighbours import Domain
 from pysph_iad.state import ParticleState
@@ -136,6 +138,62 @@ def _choice(name: str, value: str, options: tuple[str, ...]) -> str:
     if value not in options:
         raise ValueError(f"{name}: {value!r} is not one of {', '.join(options)}")
     return value
+
+
+def _kernel_args(kernel: str, index: Any, ntab: Any) -> tuple[str, float, int]:
+    """The kernel's name, index and table size, checked: sinc's index within the documented
+    2-12 (the namelist's range), ntab an integer >= 100."""
+    _choice("kernel", kernel, ("sinc", "m4"))
+    try:
+        idx = float(index)
+    except (TypeError, ValueError):
+        raise TypeError(f"index: {index!r} is not a number") from None
+    if kernel == "sinc" and not (2.0 <= idx <= 12.0):
+        raise ValueError(f"index: {index!r} is outside the sinc kernel's range 2 <= index <= 12")
+    if isinstance(ntab, bool) or not isinstance(ntab, (int, np.integer)) or ntab < 100:
+        raise ValueError(f"ntab: {ntab!r}, expected an integer >= 100 (table nodes)")
+    return kernel, idx, int(ntab)
+
+
+def _positive_number(name: str, value: Any, allow_zero: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: {value!r} is not a number") from None
+    if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
+        raise ValueError(f"{name}: must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
+    return x
+
+
+def _solvable(pos: np.ndarray, ndim: int, mass: np.ndarray, kernel: str, index: float,
+              nb: float, open_box: bool) -> None:
+    """Refuse, before the h solve, the sets it cannot solve (pysph_iad/kernel_norms.py): nb at
+    or below the kernel's nb_min (every particle's own kernel value holds the relation), a
+    group of coincident particles heavy enough to hold it alone, and in an open box a set too
+    light to hold it at any h (N = 1 among them)."""
+    why = nb_problem(kernel, index, ndim, nb)
+    if why:
+        raise ValueError(f"nb: {why}")
+    w0 = central_value(kernel, index, ndim)
+    eta_d = eta_from_nb(nb, ndim) ** ndim
+    n = mass.shape[0]
+    if open_box and mass.sum() * w0 <= mass.max() * eta_d:
+        raise ValueError(
+            f"pos: {n} particle(s) in an open box cannot hold nb = {nb:g}: even with every "
+            f"particle inside the kernel rho h^d = m eta^d has no solution (it needs more than "
+            f"nb / nb_min = {nb / nb_min(kernel, index, ndim):.3g} equal masses); pass h, lower "
+            f"nb, or use a periodic box")
+    _, inverse, counts = np.unique(pos[:, :ndim], axis=0, return_inverse=True, return_counts=True)
+    if counts.max() > 1:
+        inverse = inverse.ravel()
+        group_mass = np.bincount(inverse, weights=mass)
+        bad = group_mass[inverse] * w0 >= mass * eta_d
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"pos: {int(counts[inverse[i]])} particles coincide at {pos[i, :ndim].tolist()} "
+                f"(particle {i} among them): their kernel values at zero distance hold rho h^d = "
+                f"m eta^d alone and the h solve would collapse to h -> 0; separate them, or pass h")
 
 
 def _domain(box: Any, ndim: int, pos: np.ndarray) -> Domain:
@@ -211,11 +269,13 @@ class Particles:
         if rho is not None and hh is None:
             raise ValueError("rho: given without h (pass both, or neither to solve them)")
         rr = None if rho is None else _per_particle("rho", rho, n)
-        if not nb > 0:
-            raise ValueError(f"nb: must be positive, got {nb}")
-        _choice("kernel", kernel, ("sinc", "m4"))
+        nb = _positive_number("nb", nb)
+        kernel, index, ntab = _kernel_args(kernel, index, ntab)
+        h_tol = _positive_number("h_tol", h_tol)
         self.ndim, self.n = ndim, n
         self.domain = _domain(box, ndim, pos3)
+        if hh is None:
+            _solvable(pos3, ndim, m, kernel, index, nb, self.domain.is_open)
         if hh is not None and hh.max() > self.domain.hmax():
             raise ValueError(f"h: max {hh.max():.6g} exceeds a quarter of the periodic box "
                              f"({self.domain.hmax():.6g}): the minimum image cannot serve it")
@@ -432,6 +492,8 @@ class Particles:
         if self.ndim != 3 or not self.domain.is_open:
             raise ValueError("box: gravity needs 3D positions in an open box (no Ewald summation)")
         _choice("method", method, _GRAVITY_METHODS)
+        theta = _positive_number("theta", theta, allow_zero=True)
+        G = _positive_number("G", G, allow_zero=True)
         st = self._state
         h = st.h if softening is None else self._in(
             _per_particle("softening", softening, self.n, scalar=True))
@@ -544,6 +606,9 @@ def gravity(pos: Any, mass: Any, h: Any = None, theta: float = 0.5, G: float = G
     if ndim != 3:
         raise ValueError("pos: gravity needs 3D positions, shape (N, 3)")
     _choice("method", method, _GRAVITY_METHODS)
+    theta = _positive_number("theta", theta, allow_zero=True)
+    G = _positive_number("G", G, allow_zero=True)
+    kernel, index, _ = _kernel_args(kernel, index, 20000)
     if method == "kdtree":
         return Particles(pos3, m, kernel=kernel, index=index, nb=nb).gravity(theta, G, method, quadrupole, hh)
     grav = Gravity(Kernel.build(kernel, index, 3), G=float(G), theta=float(theta), quadrupole=bool(quadrupole))

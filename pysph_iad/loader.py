@@ -16,6 +16,7 @@ import pysph_iad.scenes  # noqa: F401  (registers the built-in scenes and their 
 from pysph_iad.config import CORE_GROUPS, Config, DomainConfig, RunConfig
 from pysph_iad.errors import ConfigError
 from pysph_iad.groups import scene_registry
+from pysph_iad.kernel_norms import nb_problem
 from pysph_iad.scenes.base import find_scene
 from pysph_iad.namelist import (Overrides, _build, _did_you_mean, _peek, _Problems, _show,
                                 _split_groups, group_markdown, group_text, parse_text, read_text)
@@ -63,6 +64,11 @@ def _from_namelist(nml: f90nml.Namelist, path: str, text: str,
             and built["gravity"].enabled and any(built["domain"].periodic[:built["domain"].ndim]):
         problems.add("gravity", "enabled", "self-gravity needs an open box: set &domain periodic "
                      "= .false. on every axis")
+    if built["sph"] is not None and built["domain"] is not None:
+        sph = built["sph"]
+        why = nb_problem(sph.kernel, sph.kernel_index, built["domain"].ndim, sph.nb)
+        if why:
+            problems.add("sph", "nb", why)
     if problems:
         raise problems.error(path)
     cfg = Config(**built, scene=scene, path=path, text=text)

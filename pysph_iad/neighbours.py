@@ -19,6 +19,7 @@ import numpy as np
 
 from pysph_iad import _core
 from pysph_iad.errors import RuntimeFailure
+from pysph_iad.kernel_norms import VOLUME_FACTOR
 from pysph_iad.kernels import Kernel
 from pysph_iad.state import ParticleState
 
@@ -205,7 +206,7 @@ class NeighbourSearch:
             self._one = np.zeros(state.n)
         if act is None:
             act = np.arange(1, state.n + 1, dtype=np.int32)
-        nfail, ratio, nfloor, nceil = _core.density(
+        nfail, ratio, nfloor, nceil, ncollapse, collapsed = _core.density(
             self.domain.ndim, state.pos.T, state.mass if weights is None else weights,
             state.h, state.rho, state.omega,
             state.nneigh, self.nnode, self.node_lo, self.node_hi, self.node_start, self.node_end,
@@ -219,7 +220,18 @@ class NeighbourSearch:
         self.hratio_max = float(ratio)
         self.nfloor = int(nfloor)
         self.nceil = int(nceil)
+        if ncollapse:
+            a = int(collapsed) - 1
+            raise RuntimeFailure(
+                f"the h solve collapsed to h -> 0 for {int(ncollapse)} particle(s) (one: id "
+                f"{int(state.ids[a])} at {state.pos[a, :self.domain.ndim].tolist()}, h = "
+                f"{state.h[a]:.3g}): its own kernel value, with the particles at zero distance, "
+                f"holds rho h^d = m eta^d alone, so no h > 0 solves it. Coincident particles, or "
+                f"&sph nb at or below the kernel's nb_min = {self._nb_min():.4g}")
         return int(nfail)
+
+    def _nb_min(self) -> float:
+        return VOLUME_FACTOR[self.domain.ndim] * float(self.kernel.table[0, 0])
 
     def timestep_h(self, state: ParticleState) -> np.ndarray:
         """The length a time-step criterion should use: h, except where the count floor

@@ -341,6 +341,7 @@ def test_config_module_does_not_import_scene_setups() -> None:
     # the scene objects (pysph_iad.scenes.<name>) and their params, not their implementations
     assert loaded == {"pysph_iad", "pysph_iad.errors", "pysph_iad.namelist", "pysph_iad.groups",
                       "pysph_iad.config", "pysph_iad.loader", "pysph_iad.scenes",
+                      "pysph_iad.kernel_norms",    # the &sph nb check: plain math, no numpy
                       "pysph_iad.scenes.base", "pysph_iad.scenes.sedov",
                       "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
                       "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",

@@ -127,3 +127,44 @@ def test_immutable_output_folder(tmp_path: Path, nml: Path) -> None:
         assert list(imm.iterdir()) == []
     finally:
         subprocess.run(["chattr", "-i", str(imm)], check=False)
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--output", ""), ("--output", "empty folder")),
+    (("--frobnicate",), ("unrecognized arguments", "--frobnicate")),
+])
+def test_command_line_errors_are_one_line(tmp_path: Path, nml: Path, args, words) -> None:
+    """An empty --output (which would be the current folder) and a typo: one line, not the
+    usage block, and nothing written where the run was started."""
+    before = sorted(tmp_path.iterdir())
+    refused(cli(tmp_path, nml, *args), *words)
+    assert sorted(tmp_path.iterdir()) == before
+
+
+def test_restart_refuses_a_namelist_that_changes_the_run(tmp_path: Path, nml: Path) -> None:
+    """--restart with a namelist whose physics or method keys differ from the snapshot's
+    stored namelist: refused with the list of differences, before any work; --allow-changes
+    goes on (and says so); a restart at t_end: refused, nothing written. A longer t_end and
+    other outputs are a continuation, not a change."""
+    out = tmp_path / "out"
+    p = cli(tmp_path, nml, "--output", out, "--quiet")
+    assert p.returncode == 0, p.stderr
+    snaps = sorted(out.glob("snapshot_0*.hdf5"))
+    first, last = snaps[1], snaps[-1]
+    changed = tmp_path / "changed.nml"
+    changed.write_text(TINY.format(nside=8).replace("&sph nb=30 /", "&sph nb=30 scheme='std' /\n"
+                                                    "&eos gamma=1.4 /"))
+    line = refused(cli(tmp_path, changed, "--output", out, "--restart", first, "--quiet"),
+                   "--restart", "&sph scheme: 'iad0' -> 'std'", "&eos gamma", "--allow-changes")
+    assert "t_end" not in line
+    assert sorted(out.glob("snapshot_0*.hdf5")) == snaps          # nothing written
+    p = cli(tmp_path, changed, "--output", tmp_path / "out3", "--restart", first, "--allow-changes")
+    assert p.returncode == 0, p.stderr
+    assert "changed settings" in p.stdout and "&sph scheme" in p.stdout
+    refused(cli(tmp_path, nml, "--output", out, "--restart", last, "--quiet"),
+            "t_end", "nothing to do")
+    longer = tmp_path / "longer.nml"
+    longer.write_text(TINY.format(nside=8).replace("t_end=0.05", "t_end=0.06")
+                      .replace("dt_snap=0.01", "dt_snap=0.005"))
+    p = cli(tmp_path, longer, "--output", tmp_path / "out2", "--restart", last, "--quiet")
+    assert p.returncode == 0, p.stderr

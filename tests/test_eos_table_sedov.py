@@ -62,12 +62,14 @@ def test_table_is_the_ideal_gas_within_its_interpolation_error(runs):
 
 
 def test_a_table_run_restarts_bit_for_bit(runs):
-    """T (the inversion's guess) and Ye are restart fields: a run restarted from its middle
-    snapshot ends on exactly the uninterrupted run's state, T and Ye included."""
+    """T (the inversion's guess) and Ye are restart fields: a run restarted from a snapshot
+    before its end (the middle one of those before the last: a restart at t_end is refused,
+    nothing to do) ends on exactly the uninterrupted run's state, T and Ye included."""
     _, out = runs
     cfg, tmp = out["texts"]["table"]
     full = out["table"][0]
-    middle = sorted((tmp / "table").glob("snapshot_[0-9]*.hdf5"))[len(full.snapshots) // 2]
+    snaps = sorted((tmp / "table").glob("snapshot_[0-9]*.hdf5"))
+    middle = snaps[(len(snaps) - 1) // 2]
     again = run(cfg, output_dir=tmp / "table_restart", restart=middle, quiet=True)
     a, b = full.state, again.state
     assert a.time == b.time and a.step == b.step
