@@ -342,6 +342,11 @@ class EosConfig:
     ye_init: float = param(0.5, min=0, max=1,
                            doc="Electron fraction Ye given to every particle at set-up "
                            "(kind = 'table'; a restart reads Ye from the snapshot).")
+    clamp_max_fraction: float = param(0.05, min=0, max=1,
+        doc="kind = 'table': the run stops (the last good state written) when more than this "
+        "fraction of the particles is clamped to the table's edge in rho, T or Ye in one "
+        "evaluation (1: never); any clamping prints a warning line with the count and the worst "
+        "excursion when it starts and each time the count doubles.")
 
     def cross_check(self) -> list[tuple[str, str]]:
         if self.kind == "polytrope" and not self.k_polytrope > 0:

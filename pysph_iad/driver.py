@@ -14,6 +14,7 @@ from pysph_iad.config import Config
 from pysph_iad.edges import check_memory, check_output_dir, remove_stale_temporaries
 from pysph_iad.loader import config_from_text, config_to_namelist_text
 from pysph_iad.io.diagnostics import DiagnosticsFile, SeriesFile, conserved
+from pysph_iad.eos import CLAMP_KEYS
 from pysph_iad.errors import PysphError, RuntimeFailure, UnstableRun
 from pysph_iad import blocksteps
 from pysph_iad.blocksteps import Block, block_substep, start_block, synchronised
@@ -138,6 +139,7 @@ class Run:
         #: block steps: (state, tick) a failure inside the current block writes as the last good
         self.last_good: tuple[ParticleState, int] | None = None
         self.updates = 0
+        self._clamp_warned = 0              # the table's clamped count last warned about
         self.t_eval = self.t_book = 0.0     # block steps: evaluation and bookkeeping seconds
         self.guard: EnergyGuard | None = None  # the energy budget check (set when the run starts)
 
@@ -289,6 +291,7 @@ class Run:
             bad = unphysical(new)
             if bad:
                 self.fail(state, snap_index, bad)
+            self._eos_clamps(new, report, lambda why: self.fail(state, snap_index, why))
             sums = conserved(new)
             unstable = self.guard.check(new, self.step.energy_rate(new), dt, sums["e_tot"])
             if unstable:
@@ -366,6 +369,7 @@ class Run:
         bad = unphysical(new)
         if bad:
             fail(bad)
+        self._eos_clamps(new, report, fail)
         # the conserved quantities once, with the particles inside their steps counted at
         # their predicted v and u (blocksteps.open_steps; no copy of the state)
         open_ = blocksteps.open_steps(new, block)
@@ -407,6 +411,43 @@ class Run:
             return 0.0
         with synchronised(state, block) as now:
             return self.step.energy_rate(now)
+
+    def _eos_clamps(self, state: ParticleState, report, fail) -> None:
+        """The EOS table's clamping (``report``'s counts per axis): a warning line on stderr
+        when it starts and each time the count doubles, with the worst excursion beyond the
+        table in rho and Ye; ``fail(why)`` past &eos clamp_max_fraction of the particles."""
+        counts = {k: int(getattr(report, k, 0)) for k in CLAMP_KEYS}
+        worst = max(counts.values())
+        if worst == 0:
+            return
+        table = self.step.eos.table
+        parts = []
+        for key, axis, values, unit in (("eos_clamp_rho", "rho", None, "dex"),
+                                        ("eos_clamp_temp", "T", None, ""),
+                                        ("eos_clamp_ye", "Ye", None, "")):
+            c = counts[key]
+            if not c:
+                continue
+            text = f"{axis} {c}"
+            if table is not None and axis == "rho":
+                lr = np.log10(state.rho)
+                over = max(float(lr.max() - table.logrho.max()), float(table.logrho.min() - lr.min()), 0.0)
+                text += f" (worst {over:.3g} dex beyond the table's log10 rho {table.logrho.min():.3g} .. {table.logrho.max():.3g})"
+            elif table is not None and axis == "Ye" and state.has("ye"):
+                over = max(float(state.ye.max() - table.ye.max()), float(table.ye.min() - state.ye.min()), 0.0)
+                text += f" (worst {over:.3g} beyond Ye {table.ye.min():.3g} .. {table.ye.max():.3g})"
+            elif axis == "T":
+                text += " (u beyond the table's energies at their rho, Ye)"
+            parts.append(text)
+        what = f"the EOS table clamps {worst} of {state.n} particles to its edge at t = {state.time:.6g}: " \
+            + "; ".join(parts)
+        limit = self.cfg.eos.clamp_max_fraction
+        if worst > limit * state.n:
+            fail(f"{what}: more than &eos clamp_max_fraction = {limit:g} of the particles; the states "
+                 f"have left the table (a wider table, or another set-up)")
+        if worst >= 2 * self._clamp_warned:
+            self._clamp_warned = worst
+            print(f"pysph_iad: warning: {what}", file=sys.stderr, flush=True)
 
     def fail(self, state: ParticleState, index: int, why: str,
              kind: type[RuntimeFailure] = RuntimeFailure) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from pysph_iad.driver import run
+from pysph_iad.errors import RuntimeFailure
 from pysph_iad.eos_table import MEV_K, ideal_radiation, ideal_radiation_table, read_table
 from pysph_iad.io.diagnostics import read_diagnostics
 from pysph_iad.loader import config_from_text
@@ -75,3 +76,36 @@ def test_a_table_run_restarts_bit_for_bit(runs):
     assert a.time == b.time and a.step == b.step
     for name in ("pos", "vel", "u", "h", "rho", "pressure", "temp", "ye"):
         np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+
+
+def _narrow_table_run(tmp_path, axes, extra: str = ""):
+    path = ideal_radiation_table(tmp_path / "narrow.h5", *axes, SHIFT, r_gas=R_GAS, a_rad=0.0)
+    text = sedov_text(12, "iad0").replace("t_end = 0.1", "t_end = 0.01").replace(
+        IDEAL, f"&eos\n  kind = 'table'\n  table = '{path}'\n  ye_init = 0.5\n{extra}/")
+    return config_from_text(text, "<sedov 12 narrow table>")
+
+
+def test_clamping_warns_with_its_excursion(tmp_path, capsys):
+    """A table whose rho axis stops at log10 rho = -0.1 (the blast's ambient rho0 = 1 and its
+    shell lie beyond): a warning line on stderr names the count and the worst excursion in dex;
+    with &eos clamp_max_fraction = 1 the run goes on to its end."""
+    axes = (np.linspace(-4.0, -0.1, 23), AXES[1], AXES[2])
+    cfg = _narrow_table_run(tmp_path, axes, "  clamp_max_fraction = 1.0\n")
+    res = run(cfg, output_dir=tmp_path / "run", quiet=True)
+    assert res.state.time == pytest.approx(0.01)
+    err = capsys.readouterr().err
+    warnings = [ln for ln in err.splitlines() if ln.startswith("pysph_iad: warning: the EOS table clamps")]
+    assert warnings and "rho" in warnings[0] and "dex beyond the table's log10 rho" in warnings[0]
+    assert len(warnings) <= 12          # when it starts and each time the count doubles
+
+
+def test_clamping_past_the_fraction_stops_the_run(tmp_path):
+    """The same table at the default &eos clamp_max_fraction = 0.05: every particle is clamped
+    at the first evaluation of a step, so the run stops with the last good state written and
+    the message naming the key (the issue's run had 4,040 of 4,096 clamped and no word)."""
+    axes = (np.linspace(-4.0, -0.1, 23), AXES[1], AXES[2])
+    cfg = _narrow_table_run(tmp_path, axes)
+    assert cfg.eos.clamp_max_fraction == 0.05
+    with pytest.raises(RuntimeFailure, match="clamp_max_fraction = 0.05"):
+        run(cfg, output_dir=tmp_path / "run", quiet=True)
+    assert list((tmp_path / "run").glob("*last_good.hdf5"))
