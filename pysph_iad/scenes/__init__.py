@@ -15,3 +15,4 @@ from pysph_iad.scenes import polytrope, sedov, thermal_wave  # noqa: E402,F401
 from pysph_iad.scenes import snr  # noqa: E402,F401
 from pysph_iad.scenes import kelvin_helmholtz, noh, rayleigh_taylor  # noqa: E402,F401
 from pysph_iad.scenes import wd_merger  # noqa: E402,F401
+from pysph_iad.scenes import ic_file, sod  # noqa: E402,F401
