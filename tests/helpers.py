@@ -104,7 +104,9 @@ def omp_threads(n: int) -> Iterator[None]:
 # left by an earlier 2-thread call spins < 1 ms before it sleeps, so 0.02 s (2 ticks of sampled
 # accounting) is far above it, and the two bounds do not overlap.
 WORKER_MIN_2 = 0.03
-WORKER_MAX_1 = 0.02
+# (the accounting counts 10 ms ticks, and the difference of two tick totals is 0.02 only to float
+# rounding: 0.0200000000000102 was read once, so the bound carries a margin far below a tick)
+WORKER_MAX_1 = 0.02 + 1e-9
 
 
 def other_threads_cpu() -> float | None:

@@ -243,3 +243,65 @@ def test_the_shipped_namelist_runs_from_its_file(tmp_path: Path) -> None:
                        cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "out" / "snapshot_0001.hdf5").is_file()
+
+
+def swift_sod_bcc_ic(path: Path, n: int) -> Path:
+    """SWIFT's examples/HydroTests/SodShock_BCC_3D initial conditions, written as its
+    makeGlass.py (generate_two_cube: a cube of n/2 per side and its copy shifted by 1/n) and
+    makeIC.py do (the glasses halved, doubled along x, the dense one (n) left of x = 0 and the
+    thin one (n/2) right, shifted by x_min = -1, float32 datasets, /Units): our own writing of
+    their recipe (the same positions, in another order), so that the suite needs no copy of
+    theirs (benchmarks/peer_suite.py runs their scripts themselves)."""
+    def two_cube(k: int) -> np.ndarray:
+        g = np.linspace(0.0, 1.0, k // 2 + 1)[:-1]
+        cube = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+        return np.concatenate([cube, cube + 1.0 / k])
+    pos_l, pos_r = two_cube(n) * 0.5, two_cube(n // 2) * 0.5
+    pos_ll = np.append(pos_l, pos_l + [0.5, 0, 0], axis=0)
+    pos_rr = np.append(pos_r, pos_r + [0.5, 0, 0], axis=0)
+    pos = np.append(pos_ll - [1.0, 0, 0], pos_rr, axis=0)
+    nl, nr = len(pos_ll), len(pos_rr)
+    gamma = 5.0 / 3.0
+    left = pos[:, 0] < 0
+    u = np.where(left, 1.0 / (1.0 * (gamma - 1)), 0.1 / (0.125 * (gamma - 1)))
+    m = np.where(left, 1.0 * 0.25 / nl, 0.125 * 0.25 / nr)
+    pos[:, 0] += 1.0
+    with h5py.File(path, "w") as f:
+        hdr = f.create_group("Header")
+        hdr.attrs["BoxSize"] = [2.0, 0.5, 0.5]
+        hdr.attrs["NumPart_Total"] = [len(pos), 0, 0, 0, 0, 0]
+        hdr.attrs["NumPart_ThisFile"] = [len(pos), 0, 0, 0, 0, 0]
+        hdr.attrs["MassTable"] = [0.0] * 6
+        hdr.attrs["Flag_Entropy_ICs"] = 0
+        hdr.attrs["Dimension"] = 3
+        un = f.create_group("Units")
+        for k in ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)"):
+            un.attrs[k] = 1.0
+        g = f.create_group("PartType0")
+        g.create_dataset("Coordinates", data=pos, dtype="d")
+        g.create_dataset("Velocities", data=np.zeros((len(pos), 3)), dtype="f")
+        g.create_dataset("Masses", data=m, dtype="f")
+        g.create_dataset("InternalEnergy", data=u, dtype="f")
+        g.create_dataset("ParticleIDs", data=np.arange(1, len(pos) + 1), dtype="L")
+    return path
+
+
+def test_a_peers_sod_ic_runs_as_ours(tmp_path: Path) -> None:
+    """SWIFT's SodShock_BCC_3D at makeGlass -n 32 (16,384 + 2,048 particles, float32 fields,
+    no h) through inputs/peers/sodshock_bcc_3d.nml to its t = 0.2: L1 of the density in
+    |x - 1| < 0.5 against the exact solution below 0.02 (measured 0.0110 from SWIFT's own
+    scripts' file, README "Initial conditions from a file"), energy kept to 1e-4."""
+    import sys
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from peer_suite import NAMELIST, exact_l1
+    from pysph_iad.io.diagnostics import read_diagnostics
+    from pysph_iad.loader import load_config
+    ic = swift_sod_bcc_ic(tmp_path / "sodShock.hdf5", 32)
+    cfg = load_config(NAMELIST, {"ic_file": {"file": str(ic)}})
+    res = Run(cfg, tmp_path / "run", quiet=True).execute()
+    st = res.state
+    assert st.n == 18432 and st.time == pytest.approx(0.2)
+    l1 = exact_l1(st.pos[:, 0], st.rho, st.time)
+    assert l1 < 0.02, l1
+    e = read_diagnostics(tmp_path / "run" / "diagnostics.csv")["e_tot"]
+    assert np.max(np.abs(e - e[0])) < 1e-4 * abs(e[0])
