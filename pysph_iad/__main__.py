@@ -15,7 +15,7 @@ from pysph_iad.errors import PysphError
 from pysph_iad.studies import COMMANDS as STUDY_COMMANDS, command as study_command
 
 RUN_USAGE = """\
-python -m pysph_iad NAMELIST [--threads N] [--output DIR] [--restart SNAPSHOT [--allow-changes]] [--max-steps K] [--ignore-memory]
+python -m pysph_iad NAMELIST [--set GROUP.KEY=VALUE ...] [--threads N] [--output DIR] [--restart SNAPSHOT [--allow-changes]] [--max-steps K] [--ignore-memory]
                              (NAMELIST: a file, or a shipped scene's name, e.g. sedov)"""
 
 
@@ -40,6 +40,9 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("namelist", type=Path,
                    help="the scene's namelist file (e.g. inputs/sedov.nml, mine.nml), or the name "
                    "of a shipped one (e.g. sedov; `python -m pysph_iad list` shows them)")
+    p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE", dest="sets",
+                   help="change one namelist key for this run (repeatable; e.g. --set sph.nb=60 "
+                   "--set sph.scheme=std); the snapshots store the namelist as run")
     p.add_argument("--threads", type=int, default=None, metavar="N",
                    help="OpenMP threads (default: &run threads, else OMP_NUM_THREADS)")
     p.add_argument("--output", type=_folder, default=None, metavar="DIR",
@@ -136,12 +139,12 @@ USAGE = "\n".join([RUN_USAGE, *(f"python -m pysph_iad {name} {usage}"
 
 def _run(argv: list[str]) -> int:
     a = _run_parser().parse_args(argv)
-    from pysph_iad.loader import load_config
+    from pysph_iad.loader import load_config, parse_sets
     from pysph_iad.shipped import resolve_namelist
     path, shipped = resolve_namelist(a.namelist)
     if shipped and not a.quiet:
         print(f"namelist: {path} (shipped)")
-    cfg = load_config(path)
+    cfg = load_config(path, parse_sets(a.sets) or None)
     ncpu = os.cpu_count() or 1
     if a.threads is not None and not 0 <= a.threads <= 4 * ncpu:
         raise PysphError(f"--threads {a.threads}: must be between 0 (the OpenMP default) and "

@@ -93,6 +93,28 @@ def config_from_text(text: str, path: str = "<string>",
     return _from_namelist(parse_text(text, path), path, text, overrides)
 
 
+def parse_sets(items: list[str]) -> Overrides:
+    """``group.key=value`` strings (the command line's ``--set``) as overrides, each value read
+    as a namelist value would be (``60``, ``1e-3``, ``.true.``, ``'std'`` or ``std``, ``0, 0, 1``
+    for a list). A malformed item raises ConfigError naming it; unknown groups and keys are the
+    loader's to name (with its suggestions)."""
+    out: dict[str, dict[str, object]] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        group, dot, name = key.strip().partition(".")
+        if not (eq and dot and group and name and text.strip()):
+            raise ConfigError("--set", None, None, f"{item!r}: expected group.key=value "
+                              "(e.g. --set sph.nb=60)")
+        try:
+            value = f90nml.reads(f"&x v = {text} /")["x"]["v"]
+        except Exception as exc:          # f90nml's parser raises several kinds
+            raise ConfigError("--set", group, name, f"{text!r} is not a namelist value ({exc})") from None
+        if value is None:
+            raise ConfigError("--set", group, name, f"{text!r} is not a namelist value")
+        out.setdefault(group.lower(), {})[name.lower()] = value
+    return out
+
+
 def load_config(path: str | os.PathLike[str], overrides: Overrides | None = None) -> Config:
     """Read and validate a namelist file; ``overrides`` ({group: {key: value}}) win over it."""
     p = os.fspath(path)

@@ -168,3 +168,22 @@ def test_restart_refuses_a_namelist_that_changes_the_run(tmp_path: Path, nml: Pa
                       .replace("dt_snap=0.01", "dt_snap=0.005"))
     p = cli(tmp_path, longer, "--output", tmp_path / "out2", "--restart", last, "--quiet")
     assert p.returncode == 0, p.stderr
+
+
+def test_set_changes_a_key_for_one_run(tmp_path: Path, nml: Path) -> None:
+    """--set group.key=value (repeatable) changes namelist keys for one run, values read as a
+    namelist's (a bare or quoted string, a logical, a number); the snapshots store the namelist
+    as it ran (the overrides named in its first lines); an unknown key is refused by name with
+    the loader's suggestion, a malformed item in one line; nothing is written for either."""
+    from pysph_iad.io.snapshot import read_snapshot
+    out = tmp_path / "out"
+    p = cli(tmp_path, nml, "--output", out, "--quiet", "--set", "sph.scheme=std",
+            "--set", "sph.nb=40", "--set", "output.plots=.false.")
+    assert p.returncode == 0, p.stderr
+    _, meta = read_snapshot(sorted(out.glob("snapshot_0*.hdf5"))[0])
+    assert "! overridden: &sph scheme = 'std'" in meta.namelist_text
+    assert "! overridden: &sph nb = 40" in meta.namelist_text
+    refused(cli(tmp_path, nml, "--output", tmp_path / "o2", "--set", "sph.nbb=60"),
+            "&sph nbb", "did you mean 'nb'")
+    refused(cli(tmp_path, nml, "--output", tmp_path / "o2", "--set", "nb60"), "--set", "group.key=value")
+    assert not (tmp_path / "o2").exists()
