@@ -24,6 +24,7 @@ always) has no root at any h.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 #: C_d of nb = C_d eta^d
 VOLUME_FACTOR = {3: 32.0 * math.pi / 3.0, 2: 4.0 * math.pi}
@@ -35,6 +36,7 @@ def _sinc_power(v: float, index: float) -> float:
     return s ** index
 
 
+@lru_cache(maxsize=64)
 def central_value(kernel: str, index: float, ndim: int) -> float:
     """W_tab(0) of the normalised kernel with support 2 (h = 1): 'm4' 1/pi (3D), 10/(7 pi)
     (2D); 'sinc' of index n: 1 / int_0^2 S(pi v/2)^n A_d v^(d-1) dv with S(x) = sin(x)/x

@@ -183,17 +183,29 @@ def _solvable(pos: np.ndarray, ndim: int, mass: np.ndarray, kernel: str, index: 
             f"particle inside the kernel rho h^d = m eta^d has no solution (it needs more than "
             f"nb / nb_min = {nb / nb_min(kernel, index, ndim):.3g} equal masses); pass h, lower "
             f"nb, or use a periodic box")
-    _, inverse, counts = np.unique(pos[:, :ndim], axis=0, return_inverse=True, return_counts=True)
-    if counts.max() > 1:
-        inverse = inverse.ravel()
-        group_mass = np.bincount(inverse, weights=mass)
-        bad = group_mass[inverse] * w0 >= mass * eta_d
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"pos: {int(counts[inverse[i]])} particles coincide at {pos[i, :ndim].tolist()} "
-                f"(particle {i} among them): their kernel values at zero distance hold rho h^d = "
-                f"m eta^d alone and the h solve would collapse to h -> 0; separate them, or pass h")
+    # coincident particles: a 64-bit hash of each position's bits, sorted (np.unique of the rows
+    # themselves took 3.2 s at 1e6 particles, more than the solve), then the exact rows of the
+    # few whose hash repeats
+    bits = np.ascontiguousarray(pos[:, :ndim] + 0.0).view(np.uint64)      # + 0.0: -0.0 is 0.0
+    key = bits[:, 0].copy()
+    for k in range(1, ndim):
+        key = key * np.uint64(0x9E3779B97F4A7C15) ^ bits[:, k]
+    order = np.argsort(key, kind="stable")
+    repeat = np.flatnonzero(key[order][1:] == key[order][:-1])
+    if repeat.size == 0:
+        return
+    cand = np.unique(order[np.concatenate([repeat, repeat + 1])])
+    _, inverse, counts = np.unique(pos[cand, :ndim], axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    group_mass = np.bincount(inverse, weights=mass[cand])
+    bad = group_mass[inverse] * w0 >= mass[cand] * eta_d
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        i = int(cand[j])
+        raise ValueError(
+            f"pos: {int(counts[inverse[j]])} particles coincide at {pos[i, :ndim].tolist()} "
+            f"(particle {i} among them): their kernel values at zero distance hold rho h^d = "
+            f"m eta^d alone and the h solve would collapse to h -> 0; separate them, or pass h")
 
 
 def _domain(box: Any, ndim: int, pos: np.ndarray) -> Domain:
