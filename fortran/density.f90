@@ -39,6 +39,8 @@ contains
   include 'gradient.f90'
   ! the ell diffusion's pair term (sph_ell_pair), shared with sph_forces_ve
   include 'ell_pair.f90'
+  ! one pair's term of the IAD0 matrix (sph_iad's, for the integrated density's solve)
+  include 'tau_pair.f90'
 
   !> rho_sum(hh) and its h-derivative over the gathered candidates (d2 holds their distances,
   !> not squared: the square root is taken once per gather); cnt = number within 2 hh.
@@ -267,12 +269,7 @@ contains
           call kernel_lookup(v, ntab, tab, w, dw)
           rs2 = rs2 + w2(b)*w
           vol = w2(b)*w
-          t6(1) = t6(1) + vol*dx(1)*dx(1)
-          t6(2) = t6(2) + vol*dx(2)*dx(2)
-          t6(3) = t6(3) + vol*dx(3)*dx(3)
-          t6(4) = t6(4) + vol*dx(1)*dx(2)
-          t6(5) = t6(5) + vol*dx(1)*dx(3)
-          t6(6) = t6(6) + vol*dx(2)*dx(3)
+          call tau_add(t6, vol, dx)
         end do
         rho2(a) = rs2*hinv**ndim
         tau(:, a) = t6

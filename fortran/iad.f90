@@ -35,6 +35,8 @@ contains
 
   ! sph_neighbours' filter_pair, compiled into this module so that the IAD0 loop inlines it
   include 'filter_pair.f90'
+  ! one pair's term of the matrix, shared with sph_density's count solve
+  include 'tau_pair.f90'
 
   !> Smallest and largest eigenvalue of a symmetric matrix t = (xx, yy, zz, xy, xz, yz)
   !> (closed form, Smith 1961); in 2D only xx, yy, xy are used.
@@ -178,12 +180,7 @@ contains
           if (v >= 2.0_dp) cycle
           call kernel_lookup(v, ntab, tab, w, dw)
           vol = volb(b)*w
-          t(1) = t(1) + vol*dx(1)*dx(1)
-          t(2) = t(2) + vol*dx(2)*dx(2)
-          t(3) = t(3) + vol*dx(3)*dx(3)
-          t(4) = t(4) + vol*dx(1)*dx(2)
-          t(5) = t(5) + vol*dx(1)*dx(3)
-          t(6) = t(6) + vol*dx(2)*dx(3)
+          call tau_add(t, vol, dx)
         end do
         if (filter_lists /= 0) nnb(a) = kept
       end if

@@ -17,7 +17,7 @@ fortran_modules = files(
   'blocks.f90',
   'sums.f90',
 )
-# gradient.f90, min_image.f90, filter_pair.f90 and ell_pair.f90 are not compiled alone: the
+# gradient.f90, min_image.f90, filter_pair.f90, ell_pair.f90 and tau_pair.f90 are not compiled alone: the
 # modules that run them once per pair include them, so that they inline (their headers say which)
 api_source = files('api.f90')
 gravity_api_source = files('api_gravity.f90')   # scanned by f2py too
