@@ -422,22 +422,21 @@ class Run:
             return
         table = self.step.eos.table
         parts = []
-        for key, axis, values, unit in (("eos_clamp_rho", "rho", None, "dex"),
-                                        ("eos_clamp_temp", "T", None, ""),
-                                        ("eos_clamp_ye", "Ye", None, "")):
-            c = counts[key]
-            if not c:
-                continue
-            text = f"{axis} {c}"
-            if table is not None and axis == "rho":
+        if counts["eos_clamp_rho"]:
+            text = f"rho {counts['eos_clamp_rho']}"
+            if table is not None:
                 lr = np.log10(state.rho)
                 over = max(float(lr.max() - table.logrho.max()), float(table.logrho.min() - lr.min()), 0.0)
-                text += f" (worst {over:.3g} dex beyond the table's log10 rho {table.logrho.min():.3g} .. {table.logrho.max():.3g})"
-            elif table is not None and axis == "Ye" and state.has("ye"):
+                text += (f" (worst {over:.3g} dex beyond the table's log10 rho "
+                         f"{table.logrho.min():.3g} .. {table.logrho.max():.3g})")
+            parts.append(text)
+        if counts["eos_clamp_temp"]:
+            parts.append(f"T {counts['eos_clamp_temp']} (u beyond the table's energies at their rho, Ye)")
+        if counts["eos_clamp_ye"]:
+            text = f"Ye {counts['eos_clamp_ye']}"
+            if table is not None and state.has("ye"):
                 over = max(float(state.ye.max() - table.ye.max()), float(table.ye.min() - state.ye.min()), 0.0)
                 text += f" (worst {over:.3g} beyond Ye {table.ye.min():.3g} .. {table.ye.max():.3g})"
-            elif axis == "T":
-                text += " (u beyond the table's energies at their rho, Ye)"
             parts.append(text)
         what = f"the EOS table clamps {worst} of {state.n} particles to its edge at t = {state.time:.6g}: " \
             + "; ".join(parts)
