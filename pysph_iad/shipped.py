@@ -48,6 +48,14 @@ def shipped_namelist(name: str) -> Path:
     raise PysphError(f"no shipped namelist {name!r}{_did_you_mean(stem)}; {_listing()}")
 
 
+def shipped_file(*parts: str) -> Path:
+    """A file of the shipped inputs by its path below inputs/ (e.g. 'peers', 'sodshock_bcc_3d.nml')."""
+    t = shipped_inputs().joinpath(*parts)
+    if not t.is_file():
+        raise PysphError(f"no shipped input {'/'.join(parts)!r}")
+    return _as_path(t)
+
+
 def first_comment(path: Path) -> str:
     """The namelist's first comment line (its title), without the '!'."""
     for line in path.read_text(encoding="utf-8").splitlines():

@@ -291,17 +291,16 @@ def test_a_peers_sod_ic_runs_as_ours(tmp_path: Path) -> None:
     no h) through inputs/peers/sodshock_bcc_3d.nml to its t = 0.2: L1 of the density in
     |x - 1| < 0.5 against the exact solution below 0.02 (measured 0.0110 from SWIFT's own
     scripts' file, README "Initial conditions from a file"), energy kept to 1e-4."""
-    import sys
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    from peer_suite import NAMELIST, exact_l1
+    from pysph_iad.shipped import shipped_file
+    from pysph_iad.studies.peers import PROBLEMS, sod_l1
     from pysph_iad.io.diagnostics import read_diagnostics
     from pysph_iad.loader import load_config
     ic = swift_sod_bcc_ic(tmp_path / "sodShock.hdf5", 32)
-    cfg = load_config(NAMELIST, {"ic_file": {"file": str(ic)}})
+    cfg = load_config(shipped_file(*PROBLEMS["sod"].namelist.split("/")), {"ic_file": {"file": str(ic)}})
     res = Run(cfg, tmp_path / "run", quiet=True).execute()
     st = res.state
     assert st.n == 18432 and st.time == pytest.approx(0.2)
-    l1 = exact_l1(st.pos[:, 0], st.rho, st.time)
+    l1 = sod_l1(st.pos[:, 0], st.rho, st.time)
     assert l1 < 0.02, l1
     e = read_diagnostics(tmp_path / "run" / "diagnostics.csv")["e_tot"]
     assert np.max(np.abs(e - e[0])) < 1e-4 * abs(e[0])

@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                   "[--quick] [--schemes S ...] [--ejecta N] [--reuse] --output DIR"),
     "instability-study": ("pysph_iad.studies.instability",
                           "[--quick] [--reuse] [--scenes noh kelvin_helmholtz rayleigh_taylor] --output DIR"),
+    "peer-suite": ("pysph_iad.studies.peers",
+                   "--swift-src DIR [--swift BIN] [--problem sod|kh] [--n 64] [--l2 256] [--runs ...] [--json F]"),
     "merger-study": ("pysph_iad.studies.merger",
                      "[--quick] [--schemes iad0 std hybrid_gv] [--particles N] [--t-end T] [--reuse] --output DIR"),
 }

@@ -8,7 +8,7 @@ The layout (GADGET-2/3/4 HDF5 and SWIFT's initial conditions):
   ``Flag_Entropy_ICs`` (1: the energy dataset holds the entropy A = P / rho^gamma), and
   ``Dimension`` (SWIFT; 3 when absent);
 * ``/PartTypeN/Coordinates`` (N, 3) (or (N, 2) in 2D), ``Velocities`` (N, 3), ``Masses`` (N,),
-  ``SmoothingLength`` (N,), ``InternalEnergy`` (N,), ``ParticleIDs`` (N,); SWIFT's snapshot
+  ``SmoothingLength`` (N,), ``InternalEnergy`` (N,), ``ParticleIDs`` (N,) (or (N, 1), as SWIFT's 2D makeIC scripts write them); SWIFT's snapshot
   names (``SmoothingLengths``, ``InternalEnergies``) are read too.
 
 On a periodic axis the coordinates run from 0 to BoxSize in these files; they are placed at
@@ -67,7 +67,10 @@ class _File:
                 ds = grp[name]
                 if not isinstance(ds, h5py.Dataset):
                     raise self.fail(f"/{self.group_name}/{name} is not a dataset")
-                return f"/{self.group_name}/{name}", np.asarray(ds[()])
+                arr = np.asarray(ds[()])
+                if arr.ndim == 2 and arr.shape[1] == 1:
+                    arr = arr[:, 0]   # a per-particle scalar as a column (SWIFT's KH and Sod 2D makeIC)
+                return f"/{self.group_name}/{name}", arr
         return None
 
 
