@@ -13,8 +13,8 @@ both alike; the ratio (this / baseline) of the medians is the figure.
     .venv/bin/python benchmarks/bench_before_after.py --baseline /path/to/old/checkout
     git worktree add /tmp/base <commit> && (cd /tmp/base && bash scripts/bootstrap.sh setup)
 
-The child code speaks both APIs: ``pysph_iad.step.Step`` (now) and the older
-``pysph_iad.driver.make_solver``/``HydroSolver`` (before the redesign).
+The child code speaks both APIs: ``pysph_iad.timestepping.step.Step`` (now) and the older
+``pysph_iad.run.driver.make_solver``/``HydroSolver`` (before the redesign).
 """
 from __future__ import annotations
 
@@ -31,15 +31,15 @@ CHILD = r'''
 import json, sys, tempfile, time
 case, repeat, threads = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 try:
-    from pysph_iad.loader import load_config
+    from pysph_iad.scenes.loader import load_config
 except ImportError:
-    from pysph_iad.config import load_config
+    from pysph_iad.config.schema import load_config
 try:
-    from pysph_iad.step import Step, set_threads
+    from pysph_iad.timestepping.step import Step, set_threads
     make = Step.from_config
     compute = lambda s, st: s.compute(st)
 except ImportError:
-    from pysph_iad.driver import make_solver as make
+    from pysph_iad.run.driver import make_solver as make
     from pysph_iad.hydro import set_threads
     compute = lambda s, st: s.compute(st)[0]
 import importlib

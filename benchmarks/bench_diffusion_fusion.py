@@ -26,10 +26,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
-    from pysph_iad import _core
-    from pysph_iad.driver import scene_module
-    from pysph_iad.loader import load_config
-    from pysph_iad.step import Step, set_threads
+    from pysph_iad.core.extension import _core
+    from pysph_iad.run.driver import scene_module
+    from pysph_iad.scenes.loader import load_config
+    from pysph_iad.timestepping.step import Step, set_threads
     set_threads(a.threads)
     cfg = load_config(ROOT / "inputs" / "sedov.nml", {"sedov": {"nside": a.nside},
                                                       "output": {"plots": False}})

@@ -2,7 +2,7 @@
 
 What is measured: ``EquationOfState.update`` (the call the step makes, all particles at once)
 on N particles, median of ``--repeat`` calls after a warm-up, in ns per particle. The table is
-an analytic one (ideal ions + electrons + radiation, cgs; pysph_iad.eos_table) of a typical
+an analytic one (ideal ions + electrons + radiation, cgs; pysph_iad.physics.eos_table) of a typical
 production size, 200 x 180 x 60 by default (``--shape``); the states are random
 inside it. "table, warm" starts each inversion from the previous T (what the step does);
 "table, cold" from no guess (the middle of the T axis). The host is shared: indicative only.
@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.eos import EquationOfState
-from pysph_iad.eos_table import MEV_K, ideal_radiation, ideal_radiation_table, read_table
-from pysph_iad.state import ParticleState
-from pysph_iad.step import set_threads
+from pysph_iad.core.state import ParticleState
+from pysph_iad.physics.eos import EquationOfState
+from pysph_iad.physics.eos_table import MEV_K, ideal_radiation, ideal_radiation_table, read_table
+from pysph_iad.timestepping.step import set_threads
 
 
 def timed(fn, repeat: int) -> float:

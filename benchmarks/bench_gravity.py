@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import statistics
 import sys
@@ -49,9 +48,9 @@ def plummer(n: int, seed: int) -> np.ndarray:
 
 
 def sph_h(pos: np.ndarray, kernel) -> np.ndarray:
-    from pysph_iad.kernels import eta_from_nb
-    from pysph_iad.neighbours import Domain, NeighbourSearch
-    from pysph_iad.state import ParticleState
+    from pysph_iad.core.state import ParticleState
+    from pysph_iad.geometry.kernels import eta_from_nb
+    from pysph_iad.geometry.neighbours import Domain, NeighbourSearch
     n = pos.shape[0]
     st = ParticleState(pos=pos.copy(), vel=np.zeros((n, 3)), mass=np.full(n, 1.0 / n), u=np.zeros(n),
                        h=np.full(n, 2.0 * n ** (-1.0 / 3.0)), ids=np.arange(n))
@@ -74,7 +73,7 @@ def timed(fn, repeat: int) -> tuple[float, Any]:
 
 
 def error_table(n: int, repeat: int, kernel, seed: int = 1) -> dict[str, Any]:
-    from pysph_iad.gravity import Gravity
+    from pysph_iad.physics.gravity import Gravity
     pos = plummer(n, seed)
     mass = np.full(n, 1.0 / n)
     h = sph_h(pos, kernel)
@@ -95,7 +94,7 @@ def error_table(n: int, repeat: int, kernel, seed: int = 1) -> dict[str, Any]:
 
 
 def scaling(sizes: list[int], theta: float, direct_max: int, repeat: int, kernel) -> dict[str, Any]:
-    from pysph_iad.gravity import Gravity
+    from pysph_iad.physics.gravity import Gravity
     g = Gravity(kernel, G=1.0, theta=theta)
     runs = []
     for n in sizes:
@@ -197,8 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="N = 5000 table; sizes 1e4, 3e4")
     ap.add_argument("--json", type=Path, default=HERE / "results" / "bench_gravity.json")
     a = ap.parse_args(argv)
-    from pysph_iad.step import set_threads
-    from pysph_iad.kernels import Kernel
+    from pysph_iad.geometry.kernels import Kernel
+    from pysph_iad.timestepping.step import set_threads
     threads = set_threads(a.threads)
     kernel = Kernel.build("sinc", 5.0, 3)
     n_err = 5000 if a.quick else a.n_error

@@ -26,18 +26,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def measure(particles: int, scheme: str, repeat: int, threads: int) -> dict[str, float]:
-    from pysph_iad.integrator import kdk_step
-    from pysph_iad.loader import load_config
+    from pysph_iad.scenes.base import step_for
+    from pysph_iad.scenes.loader import load_config
     from pysph_iad.scenes.polytrope import star as poly
     from pysph_iad.scenes.wd_merger.binary import binary, star_config
-    from pysph_iad.step import Step, set_threads
+    from pysph_iad.timestepping.integrator import kdk_step
+    from pysph_iad.timestepping.step import set_threads
 
     set_threads(threads)
     cfg = load_config(ROOT / "inputs/wd_merger.nml",
                       {"wd_merger": {"particles": particles, "relaxed_star": ""}, "sph": {"scheme": scheme, "preset": "paper"}})
     scfg = star_config(cfg)
     st = binary(cfg, poly.place(scfg, poly.model(scfg)))
-    step = Step.from_config(cfg)
+    step = step_for(cfg)
     rep = step.compute(st)
     st.dt = rep.dt
     phases: dict[str, list[float]] = {}

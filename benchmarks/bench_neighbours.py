@@ -18,13 +18,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from helpers import clustered_state, lattice_state, solver  # noqa: E402
 
-from pysph_iad.neighbours import SLACK  # noqa: E402
-from pysph_iad.step import set_threads  # noqa: E402
+from pysph_iad.geometry.neighbours import SLACK  # noqa: E402
+from pysph_iad.timestepping.step import set_threads  # noqa: E402
 
 
 def time_phases(s, state, repeat: int) -> dict[str, float]:

@@ -1,4 +1,4 @@
-"""Renderer cost: our Fortran renderer (pysph_iad.render) against sarracen on one snapshot.
+"""Renderer cost: our Fortran renderer (pysph_iad.analysis.render) against sarracen on one snapshot.
 
     OMP_NUM_THREADS=2 NUMBA_NUM_THREADS=2 .venv/bin/python benchmarks/bench_render.py SNAPSHOT
 
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pysph_iad.analysis.render import column_table, kernel_table, render
 from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.render import column_table, kernel_table, render
 
 
 def best(fn, repeat: int) -> tuple[float, np.ndarray]:

@@ -50,12 +50,12 @@ def main() -> None:
     ap.add_argument("--direction", default="gradient", choices=["gradient", "radial"])
     a = ap.parse_args()
 
-    from pysph_iad.edges import available_bytes, estimate_bytes
-    from pysph_iad.integrator import kdk_step
-    from pysph_iad.loader import load_config
+    from pysph_iad.run.edges import available_bytes, estimate_bytes
+    from pysph_iad.scenes.loader import load_config
     from pysph_iad.scenes.snr.model import PC
     from pysph_iad.scenes.snr.remnant import centre, setup
-    from pysph_iad.step import Step, set_threads
+    from pysph_iad.timestepping.integrator import kdk_step
+    from pysph_iad.timestepping.step import Step, set_threads
 
     set_threads(a.threads)
     snr = {"ejecta_particles": a.ejecta, "mass_ratio": a.mass_ratio}
@@ -74,7 +74,7 @@ def main() -> None:
     print(f"set-up: {n_ej} ejecta + {state.n - n_ej} ambient = {state.n} particles in "
           f"{t_setup:.1f} s (relaxation steps: {a.relax_steps}); peak RSS {rss_gib():.2f} GiB")
     avail = available_bytes()
-    print(f"the driver's memory estimate (pysph_iad.edges): {estimate_bytes(state.n, a.nb) / 2**30:.2f} "
+    print(f"the driver's memory estimate (pysph_iad.run.edges): {estimate_bytes(state.n, a.nb) / 2**30:.2f} "
           f"GiB; available: {'?' if avail is None else f'{avail / 2**30:.1f}'} GiB")
     step = Step.from_config(cfg)
     t = time.perf_counter()

@@ -60,9 +60,10 @@ def _maxrss_bytes() -> int:
 
 def child_baseline() -> dict[str, Any]:
     import numpy  # noqa: F401
-    import pysph_iad.step  # noqa: F401
-    import pysph_iad.kernels  # noqa: F401
-    import pysph_iad.setup.lattice  # noqa: F401
+
+    import pysph_iad.geometry.kernels  # noqa: F401
+    import pysph_iad.scenes.ics.lattice  # noqa: F401
+    import pysph_iad.timestepping.step  # noqa: F401
     return {"maxrss": _maxrss_bytes()}
 
 
@@ -70,10 +71,11 @@ def child_run(nside: int, threads: int, scheme: str, repeat: int, seed: int = 0)
     import numpy as np
     sys.path.insert(0, str(HERE.parent / "tests"))
     from helpers import solver as make_step
-    from pysph_iad.kernels import eta_from_nb
-    from pysph_iad.step import set_threads
-    from pysph_iad.setup.lattice import cubic
-    from pysph_iad.state import ParticleState
+
+    from pysph_iad.core.state import ParticleState
+    from pysph_iad.geometry.kernels import eta_from_nb
+    from pysph_iad.scenes.ics.lattice import cubic
+    from pysph_iad.timestepping.step import set_threads
 
     nthr = set_threads(threads)
     nb = 100.0

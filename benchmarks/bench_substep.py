@@ -8,7 +8,7 @@ The shipped Sedov namelist (``inputs/sedov.nml``, block steps, the preset given)
 ``--t`` (the state of a real blast: the shell, the hot centre, the cold ambient); then, for
 each active fraction f, the f N particles with the smallest step limit (those a real substep
 finds active: the finest levels) are put on the finest level and every other particle on
-the block's step, and one substep (``pysph_iad.blocksteps.block_substep``: drift, tree refit,
+the block's step, and one substep (``pysph_iad.timestepping.blocksteps.block_substep``: drift, tree refit,
 lists, h and density, IAD, forces, time step, kicks, limiter; then what the driver does after
 each substep: the state's checks, the energy guard and the diagnostics row) is timed
 ``--repeat`` times on a copy of that state. The baseline, measured in the same run on the same state: one global
@@ -40,9 +40,9 @@ PHASES = ("drift", "tree", "lists", "density", "eos", "iad", "forces", "timestep
 
 def real_state(nside: int, preset: str, t: float, threads: int, halo: str, deposit: str):
     """(cfg, step, state) of the shipped Sedov on block steps at time t (a block's end)."""
-    from pysph_iad.driver import Run
-    from pysph_iad.loader import config_from_text
-    from pysph_iad.step import set_threads
+    from pysph_iad.run.driver import Run
+    from pysph_iad.scenes.loader import config_from_text
+    from pysph_iad.timestepping.step import set_threads
     text = (ROOT / "inputs" / "sedov.nml").read_text()
     text = text.replace("nside = 32", f"nside = {nside}").replace(
         "preset = 'continuity_ve'", f"preset = '{preset}'").replace("t_end = 0.1", f"t_end = {t}")
@@ -66,12 +66,11 @@ def main() -> None:
     ap.add_argument("--halo", default="predicted", choices=("predicted", "solved"))
     ap.add_argument("--deposit", default="phantom", choices=("phantom", "kernel"))
     args = ap.parse_args()
-    from pysph_iad import blocksteps
-    from pysph_iad.blocksteps import LEVELS, TICKS, Block
-
-    from pysph_iad.integrator import unphysical
     from pysph_iad.io.diagnostics import DiagnosticsFile, conserved
-    from pysph_iad.stability import EnergyGuard
+    from pysph_iad.run.stability import EnergyGuard
+    from pysph_iad.timestepping import blocksteps
+    from pysph_iad.timestepping.blocksteps import LEVELS, TICKS, Block
+    from pysph_iad.timestepping.integrator import unphysical
 
     cfg, run, state0 = real_state(args.nside, args.preset, args.t, args.threads, args.halo, args.deposit)
     guard = EnergyGuard.start(1.0, state0, 0.0)
@@ -132,7 +131,7 @@ def main() -> None:
             t0 = time.perf_counter()
             s, rep, _, na = blocksteps.block_substep(s, step, block)
             t1 = time.perf_counter()
-            # what the driver does after each substep (pysph_iad.driver.Run._substep): the
+            # what the driver does after each substep (pysph_iad.run.driver.Run._substep): the
             # state's checks, the energy guard and the diagnostics row
             bad = unphysical(s)
             sums = conserved(s, blocksteps.open_steps(s, block))

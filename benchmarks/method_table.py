@@ -82,8 +82,8 @@ def merge(*dicts: dict) -> dict:
 
 def run_case(namelist: str, overrides: dict, outdir: Path, threads: int, reuse: bool):
     """Run (or reuse) one case; returns (cfg, final state, run report, steps, wall, outdir)."""
-    from pysph_iad.driver import run
-    from pysph_iad.loader import load_config
+    from pysph_iad.run.driver import run
+    from pysph_iad.scenes.loader import load_config
 
     cfg = load_config(ROOT / "inputs" / namelist, merge({"output": {"plots": False}}, overrides))
     done = outdir / "case.json"
@@ -113,7 +113,7 @@ def sedov_case(args, scheme, volume, deposit, extra) -> dict:
     from pysph_iad.scenes.sedov.blast import hot_centre_entropy, measure
 
     dep = {"deposit": deposit, **({"r_deposit": 0.2} if deposit == "gaussian" else {})}
-    from pysph_iad.scenes.sedov import GLOBAL_STEPS    # the schemes at fixed global steps
+    from pysph_iad.scenes.sedov import GLOBAL_STEPS  # the schemes at fixed global steps
     over = merge({"sedov": {"nside": args.nside, **dep}, "sph": {"scheme": scheme, "volume": volume, "preset": "paper"},
                   "output": {"dt_snap": 0.1}, "timestep": dict(GLOBAL_STEPS)}, extra)
     out = args.output / f"sedov{args.nside}_{deposit}_{scheme}_{volume}{args.tag and '_' + args.tag}"

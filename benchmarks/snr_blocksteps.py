@@ -32,9 +32,9 @@ def main() -> None:
     ap.add_argument("--modes", nargs="+", default=["global", "individual"])
     a = ap.parse_args()
 
-    from pysph_iad.driver import run
     from pysph_iad.io.diagnostics import read_diagnostics
-    from pysph_iad.loader import load_config
+    from pysph_iad.run.driver import run
+    from pysph_iad.scenes.loader import load_config
     from pysph_iad.scenes.snr.model import PC, YR
 
     rows = {}

@@ -85,9 +85,9 @@ def main() -> None:
                     help="extra overrides, e.g. snr.edge='cut'")
     a = ap.parse_args()
 
-    from pysph_iad.loader import load_config
+    from pysph_iad.scenes.loader import load_config
     from pysph_iad.scenes.snr.remnant import centre, ejecta_profile, setup
-    from pysph_iad.step import Step, set_threads
+    from pysph_iad.timestepping.step import Step, set_threads
 
     set_threads(a.threads)
     snr = {"ejecta_particles": a.ejecta, "mass_ratio": a.mass_ratio, "ejecta_placement": a.placement}

@@ -69,8 +69,8 @@ import peers  # noqa: E402
 from peers import PeerRun, PeerSnapshot  # noqa: E402
 
 if TYPE_CHECKING:
-    from pysph_iad.config import Config
-    from pysph_iad.state import ParticleState
+    from pysph_iad.config.schema import Config
+    from pysph_iad.core.state import ParticleState
 
 NAMELIST = ROOT / "inputs" / "sedov.nml"
 DEFAULT_JSON = ROOT / "benchmarks" / "results" / "time_to_solution.json"
@@ -135,7 +135,7 @@ def namelist_text(nside: int, run: str) -> str:
 
 
 def config(nside: int, run: str = "default") -> Config:
-    from pysph_iad.loader import config_from_text
+    from pysph_iad.scenes.loader import config_from_text
     return config_from_text(namelist_text(nside, run), f"<sedov {run} {nside}^3>")
 
 
@@ -157,7 +157,7 @@ def bubble(cfg: Config, start: ParticleState, state: ParticleState) -> tuple[flo
 
 def to_state(snap: PeerSnapshot) -> ParticleState:
     """A peer's output as our ParticleState, with the peer's own rho and P."""
-    from pysph_iad.state import ParticleState
+    from pysph_iad.core.state import ParticleState
     state = ParticleState(pos=snap.pos, vel=snap.vel, mass=snap.mass, u=snap.u, h=snap.h,
                           ids=snap.ids, time=snap.time)
     state.rho = snap.rho
@@ -176,14 +176,14 @@ def figures(cfg: Config, start: ParticleState, end: ParticleState) -> dict[str, 
 
 
 def measure_ours(nside: int, run: str, threads: int, repeat: int) -> Row:
-    from pysph_iad.driver import run as run_sph
-    from pysph_iad.io.diagnostics import read_diagnostics
-    from pysph_iad.io.snapshot import read_snapshot, snapshot_name
     # the modules a run imports, before the clock starts (scipy, through the scene's exact
     # solution, and the extension: 0.8 s in a new interpreter, which every run after the
     # first would not pay; the peers' own start-up, a compiled binary's, is in their wall)
     import pysph_iad.lib  # noqa: F401
     import pysph_iad.scenes.sedov.blast  # noqa: F401
+    from pysph_iad.io.diagnostics import read_diagnostics
+    from pysph_iad.io.snapshot import read_snapshot, snapshot_name
+    from pysph_iad.run.driver import run as run_sph
 
     cfg = config(nside, run)
     with tempfile.TemporaryDirectory(prefix=f"tts_{run}_{nside}_") as tmp:

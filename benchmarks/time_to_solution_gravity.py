@@ -33,12 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad import blocksteps
-from pysph_iad.driver import Run, run
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.loader import load_config
-from pysph_iad.step import Step, set_threads
-from pysph_iad.terms import gravity as gravity_term
+from pysph_iad.physics.terms import gravity as gravity_term
+from pysph_iad.run.driver import Run, run
+from pysph_iad.scenes.loader import load_config
+from pysph_iad.timestepping import blocksteps
+from pysph_iad.timestepping.step import Step, set_threads
 
 ROOT = Path(__file__).resolve().parents[1]
 N15 = ROOT / "inputs" / "polytrope_n1.5.nml"
@@ -163,8 +163,8 @@ def merger(individual: bool, t_end: float, dt_snap: float, threads: int, particl
            star: Path) -> dict:
     """The shipped merger (``inputs/wd_merger.nml``: 2 x 2000 particles, the braking of eq. 23
     until P = 29.3 s) to t_end, from the relaxed star file ``star`` (built when missing)."""
+    from pysph_iad.config.shipped import shipped_namelist
     from pysph_iad.io.diagnostics import read_series
-    from pysph_iad.shipped import shipped_namelist
     over = {"wd_merger": {"particles": particles, "relaxed_star": str(star)},
             "run": {"t_end": t_end}, "timestep": {"individual": individual},
             "sph": {"preset": "paper"},
@@ -200,7 +200,7 @@ def warm_up(cfg, threads: int) -> None:
 
 def main_merger(args) -> None:
     star = args.star or Path(tempfile.gettempdir()) / f"ttsg_merger_star{args.particles}.hdf5"
-    from pysph_iad.shipped import shipped_namelist
+    from pysph_iad.config.shipped import shipped_namelist
     warm_up(load_config(shipped_namelist("wd_merger.nml"),
                         {"wd_merger": {"particles": args.particles, "relaxed_star": str(star)},
                          "sph": {"preset": "paper"}, "output": {"plots": False}}), args.threads)

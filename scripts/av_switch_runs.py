@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.driver import run
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.loader import config_from_text
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -23,11 +23,11 @@ import argparse
 
 import numpy as np
 
-import pysph_iad.driver as driver
-from pysph_iad.integrator import kdk_step
-from pysph_iad.loader import load_config
-from pysph_iad.state import ParticleState
-from pysph_iad.step import Step
+import pysph_iad.run.driver as driver
+from pysph_iad.core.state import ParticleState
+from pysph_iad.scenes.loader import load_config
+from pysph_iad.timestepping.integrator import kdk_step
+from pysph_iad.timestepping.step import Step
 
 
 def _pairs(step: Step, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -7,9 +7,9 @@
 (left) and perturbed by up to 0.3 spacings (right), for the cubic spline M4 and sinc n = 3, 5
 (rows) and several neighbour numbers: the standard scheme's analytic |dW/dr| h^3 (line),
 the solver's own pair gradients for std (small dots) and IAD0 (circles), from
-:func:`pysph_iad.pairing.gradient_profile`, and on the square lattice the IAD0 profile's
+:func:`pysph_iad.studies.pairing.gradient_profile`, and on the square lattice the IAD0 profile's
 continuous form r W(r)/tau (dashed: there c_a = 1/tau). It prints the peak positions r0/h and
-heights. ``box``: the dynamic measure (:func:`pysph_iad.pairing.box_run`), the fraction of
+heights. ``box``: the dynamic measure (:func:`pysph_iad.studies.pairing.box_run`), the fraction of
 particles whose nearest neighbour is closer than half the mean spacing, for M4, sinc 3 and
 sinc 5 under std and iad0.
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad import pairing as P
+from pysph_iad.studies import pairing as P
 
 ROOT = Path(__file__).resolve().parents[1]
 

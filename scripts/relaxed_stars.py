@@ -30,7 +30,7 @@ def main() -> None:
     ap.add_argument("--method", action="append", default=[], required=True)
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
-    from pysph_iad.driver import run
+    from pysph_iad.run.driver import run
     base = list(a.sets) + ["run.t_end=0.001", "output.dt_snap=0.001", "output.plots=false"]
     if a.particles:
         base.append(f"polytrope.particles={a.particles}")

@@ -30,7 +30,7 @@ from star_entropy import _config  # noqa: E402
 
 def balance(nml: str, sets: list[str], placement: str | None, cache: Path) -> tuple[list[float], float]:
     from pysph_iad.scenes.polytrope import star as S
-    from pysph_iad.step import Step
+    from pysph_iad.timestepping.step import Step
 
     place_over = [f"polytrope.placement={placement}"] if placement else []
     cfg = _config(nml, [*sets, *place_over, "polytrope.relax=none"])

@@ -34,7 +34,7 @@ def _config(nml: str, sets: list[str]):
     """The namelist with ``group.key=value`` sets, from &sph preset = 'paper' (the schemes as
     the paper has them: the README's commands add the keys of each variant; a set of
     sph.preset wins)."""
-    from pysph_iad.loader import load_config
+    from pysph_iad.scenes.loader import load_config
     over: dict[str, dict] = {"sph": {"preset": "paper"}}
     for item in sets:
         key, _, val = item.partition("=")
@@ -60,7 +60,7 @@ def _deciles(state, order):
 
 
 def _evaluate(cfg, state):
-    from pysph_iad.step import Step
+    from pysph_iad.timestepping.step import Step
     Step.from_config(cfg).compute(state)
     return np.argsort(state.ids)
 
@@ -119,9 +119,9 @@ def work(args) -> None:
 
 
 def scatter(args) -> None:
-    from pysph_iad.integrator import kdk_step
     from pysph_iad.io.snapshot import read_snapshot
-    from pysph_iad.step import Step
+    from pysph_iad.timestepping.integrator import kdk_step
+    from pysph_iad.timestepping.step import Step
     cfg = _config(args.namelist, args.set)
     st, _ = read_snapshot(args.snapshot)
     gam = cfg.eos.gamma
@@ -151,7 +151,7 @@ def sorting(args) -> None:
     for p in snaps:
         st, meta = read_snapshot(p)
         if gam is None:
-            from pysph_iad.loader import config_from_text
+            from pysph_iad.scenes.loader import config_from_text
             gam = config_from_text(meta.namelist_text).eos.gamma
         o = np.argsort(st.ids)
         r, q = _deciles(st, o)

@@ -7,7 +7,7 @@ figures on the default preset's Sedov cost and on the step guard come from it).
     .venv/bin/python scripts/step_census.py criteria SNAPSHOT [SNAPSHOT ...]
     # a run of NAMELIST (``--set group.key=value`` overrides, from &sph preset = 'paper' unless
     # set): the largest dt |d ln rho/dt| any particle takes in a step (the integrator's guard,
-    # pysph_iad.integrator.MAX_DLNRHO, refuses a step above it)
+    # pysph_iad.timestepping.integrator.MAX_DLNRHO, refuses a step above it)
     .venv/bin/python scripts/step_census.py dlnrho NAMELIST [--set group.key=value ...]
 
 Both on global steps: ``criteria`` evaluates the snapshot's namelist with ``individual =
@@ -35,8 +35,8 @@ from star_entropy import _config  # noqa: E402  (the --set parsing, from preset 
 
 def criteria(snapshots: list[str]) -> None:
     from pysph_iad.io.snapshot import read_snapshot
-    from pysph_iad.loader import config_from_text
-    from pysph_iad.step import Step
+    from pysph_iad.scenes.loader import config_from_text
+    from pysph_iad.timestepping.step import Step
     for snap in snapshots:
         st, meta = read_snapshot(snap)
         cfg = config_from_text(meta.namelist_text.replace("individual = .true.",
@@ -59,8 +59,8 @@ def criteria(snapshots: list[str]) -> None:
 
 
 def dlnrho(namelist: str, sets: list[str]) -> None:
-    import pysph_iad.driver as driver
-    import pysph_iad.integrator as integrator
+    import pysph_iad.run.driver as driver
+    import pysph_iad.timestepping.integrator as integrator
     cfg = _config(namelist, [*sets, "output.plots=false"])
     worst = {"x": 0.0, "steps": 0}
     real = integrator.kdk_step
@@ -81,8 +81,9 @@ def dlnrho(namelist: str, sets: list[str]) -> None:
 
 def blocks(namelist: str, sets: list[str]) -> None:
     import collections
-    import pysph_iad.blocksteps as bs
-    import pysph_iad.driver as driver
+
+    import pysph_iad.run.driver as driver
+    import pysph_iad.timestepping.blocksteps as bs
     cfg = _config(namelist, [*sets, "output.plots=false", "timestep.individual=true"])
     tally: collections.Counter = collections.Counter()
     used: list[np.ndarray] = []

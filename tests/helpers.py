@@ -8,13 +8,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from pysph_iad.config import Config
-from pysph_iad.kernels import eta_from_nb
-from pysph_iad.loader import config_from_text
-from pysph_iad.neighbours import Domain
-from pysph_iad.setup.lattice import cubic
-from pysph_iad.state import ParticleState
-from pysph_iad.step import Step, set_threads
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
+from pysph_iad.geometry.neighbours import Domain
+from pysph_iad.scenes.ics.lattice import cubic
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.step import Step, set_threads
 
 
 def box(ndim: int, periodic: bool = True) -> Domain:
@@ -136,7 +136,7 @@ def substep_with_its_input(state: ParticleState, step: Step, block):
     given (drifted and predicted): a full evaluation of that copy is the reference the
     block-step tests compare the active particles and the halo with. Returns
     (substep's result tuple, the copy)."""
-    from pysph_iad import blocksteps
+    from pysph_iad.timestepping import blocksteps
     compute = step.compute
     seen: dict[str, ParticleState] = {}
 
@@ -163,9 +163,9 @@ def restart_inside_a_block_matches(cfg: Config, tmp_path, first: int, total: int
                                    names: tuple[str, ...]) -> None:
     """A block-step run stopped after ``first`` substeps (inside a block) and restarted from
     its snapshot ends, after ``total``, bit for bit where the uninterrupted run does."""
-    from pysph_iad import blocksteps
-    from pysph_iad.driver import run
     from pysph_iad.io.snapshot import read_snapshot
+    from pysph_iad.run.driver import run
+    from pysph_iad.timestepping import blocksteps
     full = run(cfg, output_dir=tmp_path / "full", quiet=True, threads=2, max_steps=total)
     part = run(cfg, output_dir=tmp_path / "part", quiet=True, threads=2, max_steps=first)
     snap = part.snapshots[-1]

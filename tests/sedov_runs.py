@@ -1,16 +1,16 @@
 """Sedov-Taylor runs shared by the default and the validation tests (run once per session)."""
 from __future__ import annotations
 
-from functools import cache
-from pathlib import Path
 import re
 import tempfile
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.loader import config_from_text
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.driver import run
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
 from pysph_iad.scenes.sedov import GLOBAL_STEPS, measure
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from pysph_iad.errors import PysphError
+from pysph_iad.core.errors import PysphError
 from pysph_iad.studies import accuracy
 
 
@@ -32,7 +32,7 @@ def test_methods_are_a_scheme_and_modifiers() -> None:
         accuracy.parse_method("std+xx")
     # a modifier that changes nothing on a scene is a duplicate run there: skipped, with why
     assert accuracy.inert("thermal_wave", "iad0+av") is not None
-    # block steps run with self-gravity (pysph_iad.blocksteps): not a duplicate on the star
+    # block steps run with self-gravity (pysph_iad.timestepping.blocksteps): not a duplicate on the star
     assert accuracy.inert("polytrope", "std+bs") is None
     assert accuracy.inert("sedov", "std+av+ve+bs") is None
     assert accuracy.inert("polytrope", "iad0+ve") is None

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import clustered_state, config, omp_threads, solver
-from pysph_iad.errors import ConfigError
-from pysph_iad.integrator import kdk_step
-from pysph_iad.kernels import eta_from_nb
-from pysph_iad.loader import config_from_text
-from pysph_iad.state import ParticleState
-from pysph_iad.step import Step
+
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.integrator import kdk_step
+from pysph_iad.timestepping.step import Step
 
 SWITCH = {"switch": "cullen_dehnen", "alpha_min": 0.05, "alpha_max": 1.0}
 
@@ -214,11 +214,13 @@ def test_switch_is_independent_of_thread_count() -> None:
 
 def test_sedov_with_the_switch_conserves_energy_and_momentum() -> None:
     """Sedov 16^3 to t = 0.1 with the switch and the radial form, iad0."""
-    from sedov_runs import sedov_text
-    from pysph_iad.driver import run
-    from pysph_iad.io.diagnostics import read_diagnostics
     import tempfile
     from pathlib import Path
+
+    from sedov_runs import sedov_text
+
+    from pysph_iad.io.diagnostics import read_diagnostics
+    from pysph_iad.run.driver import run
 
     text = sedov_text(16, "iad0").replace(
         "  beta = 2.0\n", "  beta = 2.0\n  switch = 'cullen_dehnen'\n  direction = 'radial'\n")

@@ -1,23 +1,22 @@
-"""Individual (block) time steps (pysph_iad.blocksteps): energy, accuracy against global steps,
+"""Individual (block) time steps (pysph_iad.timestepping.blocksteps): energy, accuracy against global steps,
 the limiter, restarts mid-block, thread independence, the fall-back for unsupported terms."""
 from __future__ import annotations
 
+import tempfile
 from functools import cache
 from pathlib import Path
-import tempfile
 
 import numpy as np
 import pytest
-
-from pysph_iad import blocksteps
-from pysph_iad.driver import Run, run
-from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.loader import config_from_text
-from pysph_iad.scenes.sedov import measure
-
 from helpers import positions_of, restart_inside_a_block_matches, substep_with_its_input
 from sedov_runs import sedov_text
+
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.run.driver import Run, run
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.scenes.sedov import measure
+from pysph_iad.timestepping import blocksteps
 
 
 def _cfg(nside: int, individual: bool, extra: str = "", courant: float = 0.18, force: float = 0.25):
@@ -214,8 +213,8 @@ def test_a_failure_inside_a_block_leaves_its_start_to_restart_from(tmp_path: Pat
     """The substeps work in place (no copy of the state per substep): a failure inside a
     block writes the block's start, copied once, as the last good state, and the run restarts
     from it (the block replayed from its first substep)."""
-    import pysph_iad.driver as driver
-    from pysph_iad.errors import RuntimeFailure
+    import pysph_iad.run.driver as driver
+    from pysph_iad.core.errors import RuntimeFailure
     cfg = _cfg(10, True)
     calls = {"n": 0}
     real = driver.unphysical

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import positions_of, restart_inside_a_block_matches, substep_with_its_input
-from pysph_iad import blocksteps
-from pysph_iad.driver import Run, run
+
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
-from pysph_iad.loader import load_config
+from pysph_iad.run.driver import Run, run
+from pysph_iad.scenes.loader import load_config
+from pysph_iad.timestepping import blocksteps
 
 ROOT = Path(__file__).resolve().parents[1]
 N15 = ROOT / "inputs" / "polytrope_n1.5.nml"
@@ -187,6 +187,7 @@ def test_merger_braking_on_block_steps_closes_the_energy_budget(tmp_path: Path) 
     particles, whose rho moves by more than 5% over a step, stay on their neighbours'
     levels: 36,114 updates, 1.02x the global steps'."""
     from test_wd_merger import merger_config
+
     from pysph_iad.scenes.wd_merger.binary import relaxed_star
     star = tmp_path / "star.hdf5"
     relaxed_star(merger_config(star), log=lambda *_: None)

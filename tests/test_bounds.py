@@ -6,10 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from helpers import config, lattice_state, solver
+
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.diagnostics import BOUND_COLUMNS, COLUMNS, read_diagnostics
-from pysph_iad.state import ParticleState
 
 
 def _state(pos: np.ndarray, h: float = 0.05) -> ParticleState:
@@ -73,7 +73,7 @@ def test_a_normal_lattice_hits_no_bound() -> None:
 
 
 def test_diagnostics_have_the_bound_columns(tmp_path: Path) -> None:
-    from pysph_iad.driver import run
+    from pysph_iad.run.driver import run
     cfg = config(3, periodic=False, nb=30, sedov={"nside": 6},
                  output={"plots": False, "dir": str(tmp_path)})
     run(cfg, output_dir=tmp_path, max_steps=1, quiet=True)
@@ -122,7 +122,7 @@ def test_count_floor_gives_every_particle_a_quarter_of_nb() -> None:
 
 
 def test_count_floor_counted_in_diagnostics(tmp_path: Path) -> None:
-    from pysph_iad.driver import run
+    from pysph_iad.run.driver import run
     cfg = config(3, periodic=True, nb=50, sedov={"nside": 10, "perturb": 0.5},
                  sph={"nb_floor": 0.5}, output={"plots": False, "dir": str(tmp_path)})
     run(cfg, output_dir=tmp_path, max_steps=1, quiet=True)

@@ -163,7 +163,7 @@ def test_keys(tmp_path) -> None:
 
 
 def test_progress_durations() -> None:
-    from pysph_iad.driver import duration
+    from pysph_iad.run.driver import duration
     assert duration(0.04) == "  0.0 s"
     assert duration(59.94) == " 59.9 s"
     assert duration(125.4) == "2 min 05 s"
@@ -188,7 +188,7 @@ SHIPPED = sorted(x.stem for x in (ROOT / "inputs").glob("*.nml"))
 
 
 def test_shipped_names_are_the_source_trees_inputs() -> None:
-    from pysph_iad.shipped import shipped_names, shipped_namelist
+    from pysph_iad.config.shipped import shipped_namelist, shipped_names
     assert shipped_names() == SHIPPED
     for name in SHIPPED:
         assert shipped_namelist(name).read_text() == (ROOT / "inputs" / f"{name}.nml").read_text()
@@ -196,7 +196,7 @@ def test_shipped_names_are_the_source_trees_inputs() -> None:
 
 
 def test_no_scene_name_shadows_a_subcommand() -> None:
-    from pysph_iad.__main__ import SUBCOMMANDS
+    from pysph_iad.cli.main import SUBCOMMANDS
     assert not set(SHIPPED) & set(SUBCOMMANDS)
     assert not {s for s in SHIPPED if s.startswith("-")}
 
@@ -204,7 +204,7 @@ def test_no_scene_name_shadows_a_subcommand() -> None:
 @pytest.mark.parametrize("arg", ["sedov", "sedov.nml", "inputs/sedov.nml", "polytrope_n1.5",
                                  "inputs/thermal_wave_perturbed.nml"])
 def test_resolve_a_shipped_namelist_from_another_folder(arg, tmp_path, monkeypatch) -> None:
-    from pysph_iad.shipped import resolve_namelist, shipped_namelist
+    from pysph_iad.config.shipped import resolve_namelist, shipped_namelist
     monkeypatch.chdir(tmp_path)
     path, shipped = resolve_namelist(arg)
     assert shipped and path == shipped_namelist(Path(arg).name)
@@ -212,7 +212,7 @@ def test_resolve_a_shipped_namelist_from_another_folder(arg, tmp_path, monkeypat
 
 
 def test_a_file_in_the_working_directory_wins(tmp_path, monkeypatch) -> None:
-    from pysph_iad.shipped import resolve_namelist
+    from pysph_iad.config.shipped import resolve_namelist
     monkeypatch.chdir(tmp_path)
     (tmp_path / "inputs").mkdir()
     (tmp_path / "inputs" / "sedov.nml").write_text(TINY.format(plots=".false."))
@@ -227,8 +227,8 @@ def test_a_file_in_the_working_directory_wins(tmp_path, monkeypatch) -> None:
 @pytest.mark.parametrize("arg", ["sedv", "inputs/nope.nml", "elsewhere/sedov.nml",
                                  "inputs/sub/sedov.nml", "/no/such/sedov.nml"])
 def test_resolve_unknown_names_lists_the_shipped_ones(arg, tmp_path, monkeypatch) -> None:
-    from pysph_iad.errors import PysphError
-    from pysph_iad.shipped import resolve_namelist
+    from pysph_iad.config.shipped import resolve_namelist
+    from pysph_iad.core.errors import PysphError
     monkeypatch.chdir(tmp_path)
     with pytest.raises(PysphError) as e:
         resolve_namelist(arg)
@@ -264,7 +264,7 @@ def test_run_a_shipped_scene_by_name_from_another_folder(tmp_path) -> None:
 
 
 def test_studies_need_no_source_tree_working_directory(tmp_path, monkeypatch) -> None:
-    from pysph_iad.shipped import shipped_namelist
+    from pysph_iad.config.shipped import shipped_namelist
     from pysph_iad.studies import polytrope, thermal_wave
     monkeypatch.chdir(tmp_path)
     cfg = polytrope.case_config(2.5, "std", quick=True)

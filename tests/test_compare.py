@@ -5,11 +5,11 @@ from pathlib import Path
 
 import matplotlib.image as mpimg
 import numpy as np
-
-from pysph_iad.studies.compare import compare
-from pysph_iad.loader import config_from_text
-from pysph_iad.driver import run
 from sedov_runs import sedov_text
+
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.studies.compare import compare
 
 
 def test_compare_two_schemes(tmp_path: Path) -> None:

@@ -14,17 +14,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import clustered_state, lattice_state, solver
-from pysph_iad import _core
-from pysph_iad.config import ConductionConfig
-from pysph_iad.loader import config_from_text, load_config
-from pysph_iad.driver import run
-from pysph_iad.errors import ConfigError
-from pysph_iad.integrator import kdk_step
+
+from pysph_iad.config.schema import ConductionConfig
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.core.extension import _core
+from pysph_iad.core.state import ParticleState
+from pysph_iad.run.driver import run
 from pysph_iad.scenes import thermal_wave as tw
-from pysph_iad.state import ParticleState
-from pysph_iad.step import Step
+from pysph_iad.scenes.loader import config_from_text, load_config
+from pysph_iad.timestepping.integrator import kdk_step
+from pysph_iad.timestepping.step import Step
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMES = ["std", "iad0"]
@@ -272,7 +272,7 @@ def test_schemes_agree_on_the_lattice_with_100_neighbours(tmp_path: Path) -> Non
 
 
 def test_study_command_writes_figures_and_tables(tmp_path: Path, capsys) -> None:
-    from pysph_iad.__main__ import main
+    from pysph_iad.cli.main import main
     assert main(["thermal-wave-study", "--quick", "--nside", "10", "--nb", "25",
                  "--distribution", "lattice", "perturbed", "--output", str(tmp_path)]) == 0
     for png in ("thermal_wave_fig15_lattice.png", "thermal_wave_fig16_perturbed.png"):

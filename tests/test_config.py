@@ -10,12 +10,17 @@ from pathlib import Path
 
 import pytest
 
-from pysph_iad.config import CORE_GROUPS, Config, DomainConfig, RunConfig
-from pysph_iad.loader import config_from_text, config_to_namelist_text, keys_markdown, load_config
-from pysph_iad.namelist import param
-from pysph_iad.errors import ConfigError
-from pysph_iad.scenes import (register_scene_params, registered_scenes, scene_params_class,
-                              scene_registry, unregister_scene_params)
+from pysph_iad.config.namelist import param
+from pysph_iad.config.schema import CORE_GROUPS, DomainConfig, RunConfig
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.scenes import (
+    register_scene_params,
+    registered_scenes,
+    scene_params_class,
+    scene_registry,
+    unregister_scene_params,
+)
+from pysph_iad.scenes.loader import config_from_text, config_to_namelist_text, keys_markdown, load_config
 from pysph_iad.scenes.sedov.params import SedovParams
 
 #: the built-in scenes (registered on import), and the names a bad &run scene is told of (with
@@ -332,16 +337,18 @@ def test_scene_registry() -> None:
 def test_config_module_does_not_import_scene_setups() -> None:
     # Reading a config must not load set-up code (numpy, Fortran): only the params modules. A
     # fresh interpreter, since other tests in the session may import the set-ups themselves.
-    code = ("import sys; from pysph_iad.loader import config_from_text; "
+    code = ("import sys; from pysph_iad.scenes.loader import config_from_text; "
             "config_from_text(\"&run scene='sedov', t_end=1 /\"); "
             "print([m for m in sys.modules if m.startswith(('pysph_iad', 'numpy'))])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1]).stdout
     loaded = set(ast.literal_eval(out))
     # the scene objects (pysph_iad.scenes.<name>) and their params, not their implementations
-    assert loaded == {"pysph_iad", "pysph_iad.errors", "pysph_iad.namelist", "pysph_iad.groups",
-                      "pysph_iad.config", "pysph_iad.loader", "pysph_iad.scenes",
-                      "pysph_iad.kernel_norms",    # the &sph nb check: plain math, no numpy
+    assert loaded == {"pysph_iad", "pysph_iad.core.version", "pysph_iad.core.errors",
+                      "pysph_iad.core", "pysph_iad.config", "pysph_iad.geometry",   # the layers' packages (docstrings only)
+                      "pysph_iad.config.namelist", "pysph_iad.config.groups",
+                      "pysph_iad.config.schema", "pysph_iad.scenes.loader", "pysph_iad.scenes",
+                      "pysph_iad.geometry.kernel_norms",    # the &sph nb check: plain math, no numpy
                       "pysph_iad.scenes.base", "pysph_iad.scenes.sedov",
                       "pysph_iad.scenes.sedov.params", "pysph_iad.scenes.thermal_wave",
                       "pysph_iad.scenes.thermal_wave.params", "pysph_iad.scenes.polytrope",
@@ -365,17 +372,17 @@ def _imports(path: Path) -> set[str]:
 def test_namelist_engine_is_a_leaf_and_config_and_scenes_do_not_import_each_other() -> None:
     pkg = Path(__file__).resolve().parents[1] / "pysph_iad"
     ours = lambda p: {m for m in _imports(p) if m.startswith("pysph_iad")}  # noqa: E731
-    assert ours(pkg / "namelist.py") <= {"pysph_iad.errors", "pysph_iad.errors.ConfigError"}
-    assert not any(m.startswith("pysph_iad.scenes") or m.startswith("pysph_iad.loader")
-                   for m in ours(pkg / "config.py"))
+    assert ours(pkg / "config" / "namelist.py") <= {"pysph_iad.core.errors", "pysph_iad.core.errors.ConfigError"}
+    assert not any(m.startswith("pysph_iad.scenes") or m.startswith("pysph_iad.scenes.loader")
+                   for m in ours(pkg / "config" / "schema.py"))
     # scenes may name the Config type, but never the loader that imports them
-    for path in (pkg / "scenes").rglob("*.py"):
-        bad = {m for m in ours(path) if m.startswith("pysph_iad.loader")}
+    for path in (p for p in (pkg / "scenes").rglob("*.py") if p.name != "loader.py"):
+        bad = {m for m in ours(path) if m.startswith("pysph_iad.scenes.loader")}
         assert not bad, f"{path.name} imports {bad}"
     params = sorted((pkg / "scenes").rglob("params.py"))
     assert len(params) >= 3
     for path in params:  # parameter groups: the engine only
-        assert ours(path) <= {"pysph_iad.namelist", "pysph_iad.namelist.param"}, path
+        assert ours(path) <= {"pysph_iad.config.namelist", "pysph_iad.config.namelist.param"}, path
     # a scene package (what validation imports) names only the protocol and its params at
     # module level (the protocol may be a shared Scene subclass such as growth_scene's); its
     # implementation is imported inside the methods

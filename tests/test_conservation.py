@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import clustered_state, lattice_state, solver
 
 SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]

@@ -14,20 +14,19 @@ dependence on the integrated rho is conserved exactly (the gravity term's contin
 """
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
-
 from helpers import clustered_state, lattice_state, omp_threads, solver
-from pysph_iad.driver import run
-from pysph_iad.errors import ConfigError, RuntimeFailure
-from pysph_iad.integrator import kdk_step
-from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.loader import config_from_text
 from sedov_runs import sedov_run
 from test_conservation import rates
-from test_restart import K, THREADS, restart_matches
+from test_restart import THREADS, K, restart_matches
+
+from pysph_iad.core.errors import ConfigError, RuntimeFailure
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.integrator import kdk_step
 
 SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]
 CONT = {"density": "continuity"}
@@ -284,7 +283,7 @@ def test_delta_diffusion_of_the_experiment_spares_a_linear_stratification() -> N
 def _gas_sphere():
     """A jittered lattice ball (radius 0.45, ~1000 particles) in motion, cold enough to be
     bound (G = 1, total mass 1)."""
-    from pysph_iad.state import ParticleState
+    from pysph_iad.core.state import ParticleState
     st = lattice_state(3, 14, jitter=0.3, seed=3, nb=60, vel_scale=0.3)
     keep = np.linalg.norm(st.pos, axis=1) < 0.45
     n = int(keep.sum())

@@ -17,15 +17,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import positions_of, restart_inside_a_block_matches, substep_with_its_input
-from pysph_iad import blocksteps
-from pysph_iad.driver import Run, run
+from sedov_runs import sedov_text
+
 from pysph_iad.io.diagnostics import read_diagnostics
 from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.loader import config_from_text, load_config
+from pysph_iad.run.driver import Run, run
+from pysph_iad.scenes.loader import config_from_text, load_config
 from pysph_iad.scenes.sedov import measure
-from sedov_runs import sedov_text
+from pysph_iad.timestepping import blocksteps
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,15 +16,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import clustered_state, lattice_state, solver
-from pysph_iad.driver import run
-from pysph_iad.errors import ConfigError
-from pysph_iad.integrator import kdk_step
-from pysph_iad.loader import config_from_text, load_config
 from test_conservation import rates
 from test_continuity import NML, integrated
 from test_restart import restart_matches
+
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text, load_config
+from pysph_iad.timestepping.integrator import kdk_step
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,7 +67,7 @@ def test_the_force_pass_sums_the_diffusion_of_the_separate_routine(preset) -> No
     kernel values from its gradients, saving two table lookups per pair: the compiler
     contracts the sum W_a + W_b of the products W h^-d into a fused multiply-add in one loop
     and not in the other, so the last bit of 14 of the 2,000 rates differs.)"""
-    from pysph_iad import _core
+    from pysph_iad.core.extension import _core
     state = clustered_state(2000, seed=5)
     sph = {"preset": preset, "density": "continuity", "continuity_diffusion": 0.5,
            "continuity_relaxation": 0.0}

@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import lattice_state, solver
-from pysph_iad.errors import ConfigError
-from pysph_iad.integrator import kdk_step
-from pysph_iad.loader import config_from_text
 from test_conservation import rates
 from test_continuity import NML, integrated
 from test_restart import restart_matches
+
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.integrator import kdk_step
 
 INVISCID = {"alpha": 0.0, "beta": 0.0}
 

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import lattice_state, solver
-from pysph_iad.errors import ConfigError
-from pysph_iad.loader import config_from_text
 from test_conservation import rates
-from test_continuity import (INVISCID, _entropy_change, _gas_sphere, energy_rate_residual,
-                             integrated)
+from test_continuity import INVISCID, _entropy_change, _gas_sphere, energy_rate_residual, integrated
+
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.scenes.loader import config_from_text
 
 CVOL = {"density": "continuity", "volume": "generalised", "volume_weights": "crossed",
         "volume_estimator": "initial_volume_power"}
@@ -162,8 +161,8 @@ def test_the_n25_star_holds_with_generalised_volumes(tmp_path) -> None:
     import json
     from pathlib import Path
 
-    from pysph_iad.driver import run
-    from pysph_iad.loader import load_config
+    from pysph_iad.run.driver import run
+    from pysph_iad.scenes.loader import load_config
     root = Path(__file__).resolve().parents[1]
     cfg = load_config(root / "inputs" / "polytrope_n2.5.nml", {
         "polytrope": {"particles": 1000}, "sph": STAR,

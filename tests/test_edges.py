@@ -69,8 +69,8 @@ def test_read_only_output_folder(tmp_path: Path, nml: Path) -> None:
 
 def test_unwritable_folder_in_process(tmp_path: Path, nml: Path) -> None:
     """The check itself, for a folder the test can make unwritable whoever runs it."""
-    from pysph_iad.edges import check_output_dir
-    from pysph_iad.errors import PysphError
+    from pysph_iad.core.errors import PysphError
+    from pysph_iad.run.edges import check_output_dir
     (tmp_path / "f").write_text("")
     with pytest.raises(PysphError, match="cannot be created or written"):
         check_output_dir(tmp_path / "f" / "sub")
@@ -85,7 +85,7 @@ def test_scene_too_large_is_refused_up_front(tmp_path: Path) -> None:
 
 
 def test_memory_estimate_uses_the_benchmark() -> None:
-    from pysph_iad.edges import estimate_bytes
+    from pysph_iad.run.edges import estimate_bytes
     assert estimate_bytes(10**6, 100) == pytest.approx(1125e6)   # iad0, 32^3 peak B/particle
 
 

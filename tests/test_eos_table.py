@@ -7,10 +7,15 @@ import h5py
 import numpy as np
 import pytest
 
-from pysph_iad import _core
-from pysph_iad.kinds import EOS_IDS
-from pysph_iad.eos_table import (MEV_K, EosTableError, ideal_radiation, ideal_radiation_table,
-                                 read_table)
+from pysph_iad.core.extension import _core
+from pysph_iad.core.kinds import EOS_IDS
+from pysph_iad.physics.eos_table import (
+    MEV_K,
+    EosTableError,
+    ideal_radiation,
+    ideal_radiation_table,
+    read_table,
+)
 
 # cgs, a stellar-collapse-like range: radiation dominates at low rho, high T
 LOGRHO = np.linspace(2.0, 10.0, 33)       # 0.25 dex

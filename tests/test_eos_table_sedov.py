@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from pysph_iad.driver import run
-from pysph_iad.errors import RuntimeFailure
-from pysph_iad.eos_table import MEV_K, ideal_radiation, ideal_radiation_table, read_table
-from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.loader import config_from_text
 from sedov_runs import sedov_text
+
+from pysph_iad.core.errors import RuntimeFailure
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.physics.eos_table import MEV_K, ideal_radiation_table, read_table
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
 
 SHIFT = 1e-6
 R_GAS = 1.0 / (1.5 * 0.75 * MEV_K)      # e = 3/2 r_gas (1/4 + Ye) T_K = T[MeV] at Ye = 0.5

@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import pysph_iad.driver as driver
 from helpers import clustered_state, lattice_state, solver
-from pysph_iad import _core
-from pysph_iad.loader import config_from_text
-from pysph_iad.integrator import kdk_step
-from pysph_iad.kernels import Kernel
+
+import pysph_iad.run.driver as driver
+from pysph_iad.core.extension import _core
+from pysph_iad.geometry.kernels import Kernel
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.integrator import kdk_step
 
 SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]
 REPORTS = ("copied an array", "created an array from object")

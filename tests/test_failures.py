@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import pysph_iad.driver as driver
-from pysph_iad.loader import config_from_text
-from pysph_iad.errors import RuntimeFailure, UnstableRun
-from pysph_iad.eos import EquationOfState
-from pysph_iad.step import Step
-from pysph_iad.integrator import kdk_step
+import pysph_iad.run.driver as driver
+from pysph_iad.core.errors import RuntimeFailure, UnstableRun
 from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.physics.eos import EquationOfState
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.integrator import kdk_step
+from pysph_iad.timestepping.step import Step
 
 NML = """&run scene='sedov' t_end=0.1 {run} /
 &sph nb=50 /
@@ -139,8 +139,8 @@ def huge_courant(monkeypatch, factor: float = 100.0) -> None:
     """Every step `factor` times too long: the criteria factors scaled in the solver."""
     real = Step.from_config.__func__
 
-    def make(cls, cfg):
-        s = real(cls, cfg)
+    def make(cls, cfg, scene_terms=()):
+        s = real(cls, cfg, scene_terms)
         hydro = s.term("hydro")
         hydro.courant, hydro.force, hydro.energy = (factor * hydro.courant, factor * hydro.force,
                                                     factor * hydro.energy)
@@ -219,8 +219,8 @@ def courant_of(monkeypatch, courant: float) -> None:
     force and energy criteria as configured."""
     real = Step.from_config.__func__
 
-    def make(cls, cfg):
-        s = real(cls, cfg)
+    def make(cls, cfg, scene_terms=()):
+        s = real(cls, cfg, scene_terms)
         s.term("hydro").courant = courant
         return s
 
@@ -290,7 +290,7 @@ def test_normal_courant_is_not_stopped_and_a_restart_keeps_the_reference(tmp_pat
 def test_command_line_names_the_bound_in_one_line(tmp_path, capsys) -> None:
     """Through `python -m pysph_iad NAMELIST`: a bound below the scheme's own error (1e-6; the
     12^3 blast's first step errs by ~4e-4) stops the run at its first step, in one line."""
-    from pysph_iad.__main__ import main
+    from pysph_iad.cli.main import main
     nml = tmp_path / "tight.nml"
     nml.write_text(NML.format(run="", dt_snap="0.1").replace("&sph", "&timestep energy_error_max=1e-6 /\n&sph"))
     assert main([str(nml), "--output", str(tmp_path / "out"), "--quiet"]) == 1
@@ -306,6 +306,7 @@ def test_guard_takes_its_reference_after_the_first_evaluation(tmp_path) -> None:
     from the evaluated state (scripts/compare_builds.py's shrunk polytrope, which the guard
     once stopped at step 1 with a spurious error of 1.99)."""
     import re
+
     from pysph_iad.io.diagnostics import read_diagnostics
     text = (Path(__file__).resolve().parents[1] / "inputs" / "polytrope_n1.5.nml").read_text()
     text = re.sub(r"(?m)^(\s*particles\s*=\s*)\S+", r"\g<1>400", text)

@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import lattice_state, solver
-from pysph_iad.errors import SnapshotError
-from pysph_iad.fields import BASE_FIELDS, Field, catalogue, declare, field_spec
-from pysph_iad.integrator import kdk_step
+
+from pysph_iad.core.errors import SnapshotError
+from pysph_iad.core.fields import BASE_FIELDS, Field, catalogue, declare, field_spec
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
-from pysph_iad.state import ParticleState
+from pysph_iad.timestepping.integrator import kdk_step
 
 # the one line a scene or a term writes to get a particle field (here: which star a particle
 # belongs to, as the white-dwarf merger needs)

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import brute_force_pairs
-from pysph_iad import step as stepmod
-from pysph_iad.driver import Run
-from pysph_iad.loader import load_config
+
+from pysph_iad.run.driver import Run
+from pysph_iad.scenes.loader import load_config
+from pysph_iad.timestepping import step as stepmod
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""Self-gravity (fortran/gravity.f90 via pysph_iad.gravity): the octree against direct
+"""Self-gravity (fortran/gravity.f90 via pysph_iad.physics.gravity): the octree against direct
 summation, the potential energy of a uniform sphere, momentum, the softened pair law, thread
 and input-order independence, and the energy check that chose adaptive softening with its
 correction term. Run with -s to see the measured error tables."""
@@ -8,13 +8,12 @@ import math
 
 import numpy as np
 import pytest
-
 from helpers import WORKER_MAX_1, WORKER_MIN_2, clustered_state, omp_threads, other_threads_cpu
-from pysph_iad.gravity import Gravity
-from pysph_iad.neighbours import Domain, NeighbourSearch
-from pysph_iad.step import set_threads
-from pysph_iad.kernels import Kernel, eta_from_nb
-from pysph_iad.state import ParticleState
+
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import Kernel, eta_from_nb
+from pysph_iad.geometry.neighbours import Domain, NeighbourSearch
+from pysph_iad.physics.gravity import Gravity
 
 THETAS = (0.3, 0.5, 0.7, 0.9)
 N_SET = 4000

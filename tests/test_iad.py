@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import lattice_state, solver
-from pysph_iad.step import Step
-from pysph_iad.state import ParticleState
+
+from pysph_iad.core.state import ParticleState
+from pysph_iad.timestepping.step import Step
 
 
 def gradient(s: Step, state: ParticleState, f: np.ndarray, scheme: str) -> np.ndarray:

@@ -1,20 +1,13 @@
-"""benchmarks/iad_overhead.py (the paper's Table 3): its set-up and its arithmetic, not its
+"""pysph_iad.studies.iad_overhead (the paper's Table 3): its set-up and its arithmetic, not its
 timings (speed is measured by the script, never by a test)."""
 from __future__ import annotations
-
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pysph_iad.reference.lane_emden import Polytrope
-from pysph_iad.setup.stellar_setup import mass_profile_deviation
-
-PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "iad_overhead.py"
-spec = importlib.util.spec_from_file_location("iad_overhead", PATH)
-bench = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(bench)
+from pysph_iad.scenes.ics.stellar_setup import mass_profile_deviation
+from pysph_iad.studies import iad_overhead as bench
 
 
 def test_sobol_core_follows_the_polytrope() -> None:

@@ -110,8 +110,9 @@ def test_the_step_carries_on_guarded_and_stops_unguarded() -> None:
     report's fall-backs; unguarded, the step raises on the non-finite accelerations (the
     driver's stop, with the last good snapshot) instead of carrying NaN on."""
     from helpers import solver
-    from pysph_iad.errors import RuntimeFailure
-    from pysph_iad.state import ParticleState
+
+    from pysph_iad.core.errors import RuntimeFailure
+    from pysph_iad.core.state import ParticleState
 
     pos, kind, h, _ = halo_set()
     n = len(pos)

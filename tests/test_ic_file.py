@@ -10,10 +10,10 @@ import h5py
 import numpy as np
 import pytest
 
-from pysph_iad.driver import Run
-from pysph_iad.errors import ConfigError, SnapshotError
-from pysph_iad.loader import config_from_text
+from pysph_iad.core.errors import ConfigError, SnapshotError
+from pysph_iad.run.driver import Run
 from pysph_iad.scenes.ic_file.reader import setup
+from pysph_iad.scenes.loader import config_from_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -102,7 +102,7 @@ def test_a_mass_table_and_no_h_nor_ids(tmp_path: Path) -> None:
     st = setup(cfg)
     assert np.all(st.mass == 1.0 / n) and np.all(st.vel == 0.0)
     np.testing.assert_array_equal(st.ids, np.arange(1, n + 1))
-    from pysph_iad.kernels import eta_from_nb
+    from pysph_iad.geometry.kernels import eta_from_nb
     assert st.h == pytest.approx(np.full(n, eta_from_nb(50.0, 3) / 8))
 
 
@@ -291,10 +291,10 @@ def test_a_peers_sod_ic_runs_as_ours(tmp_path: Path) -> None:
     no h) through inputs/peers/sodshock_bcc_3d.nml to its t = 0.2: L1 of the density in
     |x - 1| < 0.5 against the exact solution below 0.02 (measured 0.0110 from SWIFT's own
     scripts' file, README "Initial conditions from a file"), energy kept to 1e-4."""
-    from pysph_iad.shipped import shipped_file
-    from pysph_iad.studies.peers import PROBLEMS, sod_l1
+    from pysph_iad.config.shipped import shipped_file
     from pysph_iad.io.diagnostics import read_diagnostics
-    from pysph_iad.loader import load_config
+    from pysph_iad.scenes.loader import load_config
+    from pysph_iad.studies.peers import PROBLEMS, sod_l1
     ic = swift_sod_bcc_ic(tmp_path / "sodShock.hdf5", 32)
     cfg = load_config(shipped_file(*PROBLEMS["sod"].namelist.split("/")), {"ic_file": {"file": str(ic)}})
     res = Run(cfg, tmp_path / "run", quiet=True).execute()
@@ -304,3 +304,74 @@ def test_a_peers_sod_ic_runs_as_ours(tmp_path: Path) -> None:
     assert l1 < 0.02, l1
     e = read_diagnostics(tmp_path / "run" / "diagnostics.csv")["e_tot"]
     assert np.max(np.abs(e - e[0])) < 1e-4 * abs(e[0])
+
+
+def swift_kh_2d_ic(path: Path, l2: int) -> Path:
+    """SWIFT's examples/HydroTests/KelvinHelmholtz_2D initial conditions, written as its makeIC.py
+    does (our own writing of its recipe, at L2 particles per side of the thin gas): two square
+    lattices of equal-mass particles, the dense band (rho 2, v_x +0.5) at |y - 1/2| < 1/4 and the
+    thin gas (rho 1, v_x -0.5) outside, P = 2.5, the seed v_y = 0.1 sin(4 pi x) times Gaussians of
+    width 0.05/sqrt(2) at y = 1/4, 3/4; its per-particle scalars stored as (N, 1) columns and its
+    BoxSize [1, 1, 0.1] with Dimension 2, as SWIFT's script writes them."""
+    gamma, sigma = 5.0 / 3.0, 0.05 / np.sqrt(2.0)
+    l1 = int(np.sqrt(l2 * l2 * 2.0))
+
+    def lattice(k: int) -> np.ndarray:
+        g = (np.arange(k) + 0.5) / k
+        return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    p1, p2 = lattice(l1), lattice(l2)
+    p1, p2 = p1[np.abs(p1[:, 1] - 0.5) < 0.25], p2[np.abs(p2[:, 1] - 0.5) > 0.25]
+    pos = np.zeros((len(p1) + len(p2), 3))
+    pos[:, :2] = np.concatenate([p1, p2])
+    band = np.arange(len(pos)) < len(p1)
+    vel = np.zeros_like(pos)
+    vel[:, 0] = np.where(band, 0.5, -0.5)
+    y = pos[:, 1]
+    vel[:, 1] = 0.1 * np.sin(4 * np.pi * pos[:, 0]) * (np.exp(-(y - 0.25) ** 2 / (2 * sigma**2))
+                                                      + np.exp(-(y - 0.75) ** 2 / (2 * sigma**2)))
+    u = np.where(band, 2.5 / (2.0 * (gamma - 1)), 2.5 / (1.0 * (gamma - 1)))
+    n = len(pos)
+    with h5py.File(path, "w") as f:
+        hdr = f.create_group("Header")
+        hdr.attrs["BoxSize"] = [1.0, 1.0, 0.1]
+        hdr.attrs["NumPart_Total"] = [n, 0, 0, 0, 0, 0]
+        hdr.attrs["NumPart_ThisFile"] = [n, 0, 0, 0, 0, 0]
+        hdr.attrs["MassTable"] = [0.0] * 6
+        hdr.attrs["Flag_Entropy_ICs"] = [0] * 6
+        hdr.attrs["Dimension"] = 2
+        g = f.create_group("PartType0")
+        g.create_dataset("Coordinates", data=pos, dtype="d")
+        g.create_dataset("Velocities", data=vel, dtype="f")
+        g.create_dataset("Masses", data=np.full((n, 1), 1.5 / n), dtype="f")
+        g.create_dataset("SmoothingLength", data=np.where(band, 1.2348 / l1, 1.2348 / l2)[:, None], dtype="f")
+        g.create_dataset("InternalEnergy", data=u[:, None], dtype="f")
+        g.create_dataset("ParticleIDs", data=np.arange(1, n + 1)[:, None], dtype="L")
+    return path
+
+
+def test_a_peers_kh_ic_grows_its_mode(tmp_path: Path) -> None:
+    """SWIFT's KelvinHelmholtz_2D at L2 = 32 (1,547 particles, the (N, 1) columns of its script)
+    through inputs/peers/kelvin_helmholtz_2d.nml with the default scheme to t = 0.5: the
+    particles read as written, and the seeded mode grows over the fit window at a positive rate
+    below the sharp layer's linear rate 5.92 (a layer smoothed over the kernel grows slower;
+    measured 2.0 here, 2.7 at L2 = 64, 3.4 at L2 = 128: README "Initial conditions from a file")."""
+    from pysph_iad.config.shipped import shipped_file
+    from pysph_iad.io.snapshot import read_snapshot
+    from pysph_iad.scenes.loader import load_config
+    from pysph_iad.studies.peers import PROBLEMS, kh_amplitude, kh_growth, kh_linear_rate
+    ic = swift_kh_2d_ic(tmp_path / "kh.hdf5", 32)
+    with h5py.File(ic, "r") as f:
+        n, vy = f["Header"].attrs["NumPart_Total"][0], f["PartType0/Velocities"][:, 1]
+    cfg = load_config(shipped_file(*PROBLEMS["kh"].namelist.split("/")),
+                      {"ic_file": {"file": str(ic)}, "run": {"t_end": 0.5}})
+    Run(cfg, tmp_path / "run", quiet=True).execute()
+    times, amps = [], []
+    for k, path in enumerate(sorted((tmp_path / "run").glob("snapshot_*.hdf5"))):
+        st, _ = read_snapshot(path)
+        if k == 0:
+            assert st.n == n and np.array_equal(np.sort(st.vel[:, 1]), np.sort(vy.astype(float)))
+        times.append(st.time)
+        amps.append(kh_amplitude(st.pos, st.vel, st.mass, st.rho))
+    g = kh_growth(np.array(times), np.array(amps))
+    assert times[-1] == pytest.approx(0.5)
+    assert 0.5 < g["rate"] < kh_linear_rate(), g

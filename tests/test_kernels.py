@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.spatial import cKDTree
 
-from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.geometry.kernels import Kernel, eta_from_nb
 
 
 @pytest.mark.parametrize("ndim", [2, 3])

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from pysph_iad import _core, kinds
-from pysph_iad.config import EosConfig, SphConfig
+from pysph_iad.config.schema import EosConfig, SphConfig
+from pysph_iad.core import kinds
+from pysph_iad.core.extension import _core
 
 
 def choices(cls: type, name: str) -> tuple:

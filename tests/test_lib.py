@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from pysph_iad import lib
-from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.geometry.kernels import Kernel, eta_from_nb
 
 
 def jittered(ndim: int, nside: int, jitter: float = 0.4, seed: int = 3) -> np.ndarray:

@@ -1,5 +1,5 @@
 """The library's edges (issue: no crash, no silent garbage): the neighbour numbers the h solve
-can solve for (derived in pysph_iad/kernel_norms.py), the sets it cannot (a lone particle in an
+can solve for (derived in pysph_iad/geometry/kernel_norms.py), the sets it cannot (a lone particle in an
 open box, coincident particles), its collapse detected by name where a set gets past the
 checks, the other arguments validated, and a seeded fuzz of every ``lib`` function in a child
 process that fails on any crash or on non-finite output returned without an error."""
@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from pysph_iad import lib
-from pysph_iad.errors import ConfigError, RuntimeFailure
-from pysph_iad.kernel_norms import central_value, nb_min
-from pysph_iad.kernels import Kernel
-from pysph_iad.loader import config_from_text
+from pysph_iad.timestepping import arrays  # lib's implementation (its input checks patched out)
+from pysph_iad.core.errors import ConfigError, RuntimeFailure
+from pysph_iad.geometry.kernel_norms import central_value, nb_min
+from pysph_iad.geometry.kernels import Kernel
+from pysph_iad.scenes.loader import config_from_text
 
 
 @pytest.mark.parametrize("ndim", [2, 3])
@@ -45,7 +46,7 @@ def test_nb_min_is_where_the_solve_collapses(monkeypatch) -> None:
         lib.density(pos, np.ones(2000), nb=40, index=10.0, box=[1, 1, 1])
     with pytest.raises(ConfigError, match="&sph nb: 40 is at or below"):
         config_from_text("&run scene='sedov', t_end=0.1 /\n&sph kernel_index = 10, nb = 40 /")
-    monkeypatch.setattr(lib, "_solvable", lambda *a, **k: None)
+    monkeypatch.setattr(arrays, "_solvable", lambda *a, **k: None)
     with pytest.raises(RuntimeFailure, match="collapsed to h -> 0 for 2000 particle"):
         lib.density(pos, np.ones(2000), nb=40, index=10.0, box=[1, 1, 1])
 
@@ -63,7 +64,7 @@ def test_coincident_particles_are_refused_or_named(monkeypatch) -> None:
     two[2:8] = rng.random((6, 3))
     rho, h, _ = lib.density(two, np.ones(3000), box=[1, 1, 1])
     assert np.all(np.isfinite(rho)) and h.min() > 1e-3
-    monkeypatch.setattr(lib, "_solvable", lambda *a, **k: None)
+    monkeypatch.setattr(arrays, "_solvable", lambda *a, **k: None)
     with pytest.raises(RuntimeFailure, match="collapsed to h -> 0 for 8 particle"):
         lib.density(pos, np.ones(3000), box=[1, 1, 1])
 
@@ -95,7 +96,7 @@ FUZZ = textwrap.dedent("""
     import sys
     import numpy as np
     from pysph_iad import lib
-    from pysph_iad.errors import PysphError
+    from pysph_iad.core.errors import PysphError
     rng = np.random.default_rng(int(sys.argv[1]))
     DTYPES = (np.float64, np.float32, np.int64, np.int32, np.complex128, np.bool_, object)
 

@@ -9,13 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import solver
-from pysph_iad import _core, blocksteps, lib
-from pysph_iad.errors import ConfigError
+
+from pysph_iad import lib
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.core.extension import _core
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.loader import config_from_text, load_config
-from pysph_iad.state import ParticleState
+from pysph_iad.scenes.loader import config_from_text, load_config
+from pysph_iad.timestepping import blocksteps
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,7 +73,7 @@ def _shipped_sedov(nside: int, **over) -> tuple:
     sets = {"sedov": {"nside": nside}, "output": {"plots": False, "dt_snap": 0.05}, **over}
     cfg = load_config(ROOT / "inputs" / "sedov.nml", sets)
     out = Path(tempfile.mkdtemp(prefix=f"bounds_sedov{nside}_"))
-    from pysph_iad.driver import run
+    from pysph_iad.run.driver import run
     res = run(cfg, output_dir=out, quiet=True, threads=2)
     return cfg, res, read_diagnostics(out / "diagnostics.csv")
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import brute_force_pairs, clustered_state, lattice_state, solver
 
 
@@ -113,8 +112,8 @@ def test_tree_partition_depends_on_n_alone(n: int) -> None:
     """The build's partition (node ranges and children) is tree_ranges', whatever the
     positions, coincident particles included: what lets a block-step restart replay the tree
     (NeighbourSearch.restore). Every node's box holds its particles."""
-    from pysph_iad import _core
-    from pysph_iad.neighbours import LEAFSIZE, tree_capacity
+    from pysph_iad.core.extension import _core
+    from pysph_iad.geometry.neighbours import LEAFSIZE, tree_capacity
     rng = np.random.default_rng(n)
     maxnode = tree_capacity(n, LEAFSIZE)
     ranges = [np.zeros(maxnode, np.int32), np.zeros(maxnode, np.int32), np.zeros((maxnode, 2), np.int32).T]

@@ -1,13 +1,13 @@
 """The pairing instability (issue 13, the paper's section 2.2): the kernel-gradient profile of
 Fig. 2 (scripts/pairing.py fig2 draws it) and the dynamic box measure (scripts/pairing.py box).
-pysph_iad/pairing.py computes both with the solver's own operators."""
+pysph_iad/studies/pairing.py computes both with the solver's own operators."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from pysph_iad import pairing as P
 from helpers import omp_threads
+
+from pysph_iad.studies import pairing as P
 
 
 @pytest.mark.parametrize("kernel, r0", [("m4", 2 / 3), ("sinc3", 0.661), ("sinc5", 0.504)])

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from pysph_iad.loader import config_from_text
+from pysph_iad.analysis.plots import plot_diagnostics, plot_run, plot_snapshot
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.diagnostics import COLUMNS
-from pysph_iad.plots import plot_diagnostics, plot_run, plot_snapshot
-from pysph_iad.reference.sedov_exact import SedovSolution
 from pysph_iad.io.snapshot import write_snapshot
-from pysph_iad.state import ParticleState
+from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.scenes.loader import config_from_text
 
 GAMMA = 5.0 / 3.0
 T = 0.05

@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pysph_iad.loader import config_from_text, load_config
+from pysph_iad.core.errors import ConfigError
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
-from pysph_iad.driver import run
-from pysph_iad.step import Step
-from pysph_iad.errors import ConfigError
-from pysph_iad.integrator import kdk_step
-from pysph_iad.scenes import polytrope as pt
 from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.run.driver import run
+from pysph_iad.scenes import polytrope as pt
+from pysph_iad.scenes.loader import config_from_text, load_config
+from pysph_iad.timestepping.integrator import kdk_step
+from pysph_iad.timestepping.step import Step
 
 ROOT = Path(__file__).resolve().parents[1]
 N15 = ROOT / "inputs" / "polytrope_n1.5.nml"

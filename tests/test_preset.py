@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pysph_iad.config import CONTINUITY_VE, SphConfig
-from pysph_iad.errors import ConfigError
-from pysph_iad.loader import config_from_text, config_to_namelist_text
+from pysph_iad.config.schema import CONTINUITY_VE, SphConfig
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.scenes.loader import config_from_text, config_to_namelist_text
 
 RUN = "&run scene='sedov' t_end=1 /"
 PAPER = dict(density="summation", volume="standard", volume_weights="atwood",
@@ -98,7 +98,7 @@ def test_bad_presets_are_one_error_naming_the_key() -> None:
 
 
 def test_a_run_from_the_preset_is_the_run_with_its_keys(tmp_path) -> None:
-    from pysph_iad.driver import run
+    from pysph_iad.run.driver import run
     keys = " ".join(f"{k}={v!r}" if isinstance(v, str) else f"{k}={v}"
                     for k, v in CONTINUITY_VE.items())
     base = ("&run scene='sedov' t_end=0.02 / &sedov nside=8 / &output dt_snap=0.02 plots=.false. /"

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.snapshot import export_for_yt, read_snapshot, write_snapshot
-from pysph_iad.state import ParticleState
 
 
 def _need(name: str):
@@ -92,7 +92,7 @@ def test_yt(snap, tmp_path: Path) -> None:
 
 
 def test_export_yt_command(snap, tmp_path: Path) -> None:
-    from pysph_iad.__main__ import main
+    from pysph_iad.cli.main import main
     path, _, _ = snap
     assert main(["export-yt", str(path), "--output", str(tmp_path / "y.hdf5")]) == 0
     assert read_snapshot(tmp_path / "y.hdf5")[0].n == 300   # still one of ours

@@ -1,4 +1,4 @@
-"""Checks of pysph_iad.setup.relaxation with synthetic force fields whose minima are known (no hydro).
+"""Checks of pysph_iad.scenes.ics.relaxation with synthetic force fields whose minima are known (no hydro).
 
 * Springs towards fixed targets t_i: restricted to the sphere |x| = r_i the minimum is
   r_i t_i/|t_i| (tangential mode); unrestricted it is t_i (free mode).
@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from pysph_iad.setup.relaxation import relax, residual
-from pysph_iad.state import ParticleState
+from pysph_iad.core.state import ParticleState
+from pysph_iad.scenes.ics.relaxation import relax, residual
 
 
 def _state(pos: np.ndarray, h: float = 0.1) -> ParticleState:

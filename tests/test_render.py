@@ -1,4 +1,4 @@
-"""Kernel-interpolated pictures (pysph_iad.render, pysph_iad.pictures): no holes on a uniform
+"""Kernel-interpolated pictures (pysph_iad.analysis.render, pysph_iad.analysis.pictures): no holes on a uniform
 lattice, the column density is rho x depth, the Sedov shell where the exact solution puts it,
 pixel counts and colour limits as asked, frames of a run."""
 from __future__ import annotations
@@ -8,14 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.image import imread
-
-from pysph_iad.io.snapshot import read_snapshot, write_snapshot
-from pysph_iad.pictures import colour_limits, render_frames, render_picture, snapshot_pictures
-from pysph_iad.render import column_table, render
-from pysph_iad.scenes.base import Picture
-from pysph_iad.state import ParticleState
-
 from sedov_runs import sedov_run
+
+from pysph_iad.analysis.pictures import colour_limits, render_frames, render_picture, snapshot_pictures
+from pysph_iad.analysis.render import column_table, render
+from pysph_iad.core.state import ParticleState
+from pysph_iad.io.snapshot import read_snapshot, write_snapshot
+from pysph_iad.scenes.base import Picture
 
 
 def lattice(nside: int, lo: float = 0.0, hi: float = 1.0) -> np.ndarray:
@@ -172,7 +171,7 @@ def write_blast(path: Path, t: float, nside: int = 12) -> Path:
 
 
 def test_frames_fixed_limits_and_note(tmp_path: Path, monkeypatch) -> None:
-    import pysph_iad.pictures as pictures
+    import pysph_iad.analysis.pictures as pictures
     for k, t in enumerate((0.1, 0.2, 0.3)):
         write_blast(tmp_path / f"snapshot_{k:04d}.hdf5", t)
     write_blast(tmp_path / "snapshot_last_good.hdf5", 0.4)   # not a frame

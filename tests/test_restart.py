@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pysph_iad.loader import config_from_text
 from pysph_iad.io.diagnostics import COLUMNS
-from pysph_iad.driver import run
 from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
 
 NML_3D = """&run scene='sedov' t_end=0.1 /
 &sph nb=50 scheme='{scheme}' /

@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from pysph_iad import fields
-from pysph_iad.driver import run
-from pysph_iad.errors import ConfigError
+from pysph_iad.analysis.plots import plot_snapshot
+from pysph_iad.config.namelist import param
+from pysph_iad.core import fields
+from pysph_iad.core.errors import ConfigError
 from pysph_iad.io.diagnostics import read_series
 from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.loader import config_from_text, load_config
-from pysph_iad.namelist import param
-from pysph_iad.plots import plot_snapshot
+from pysph_iad.run.driver import run
 from pysph_iad.scenes import ExactSolution, Metric, Scene, get_scene, register_scene, unregister_scene
+from pysph_iad.scenes.loader import config_from_text, load_config
 from pysph_iad.studies.compare import compare
 
 PKG = Path(__file__).resolve().parents[1] / "pysph_iad"
@@ -51,9 +51,9 @@ class Blob(Scene):
         return []
 
     def setup(self, cfg, outdir=None):
-        from pysph_iad.kernels import eta_from_nb
-        from pysph_iad.setup.lattice import cubic
-        from pysph_iad.state import ParticleState
+        from pysph_iad.core.state import ParticleState
+        from pysph_iad.geometry.kernels import eta_from_nb
+        from pysph_iad.scenes.ics.lattice import cubic
 
         p = cfg.scene
         lo, hi = np.array(cfg.domain.box_lo), np.array(cfg.domain.box_hi)
@@ -188,8 +188,8 @@ def _code_strings_and_imports(path: Path) -> tuple[set[str], list[str]]:
     return mods, strings
 
 
-@pytest.mark.parametrize("module, strings_too", [("plots.py", True), ("studies/compare.py", True),
-                                                ("driver.py", True), ("__main__.py", False)])
+@pytest.mark.parametrize("module, strings_too", [("analysis/plots.py", True), ("studies/compare.py", True),
+                                                ("run/driver.py", True), ("cli/main.py", False)])
 def test_generic_modules_know_no_scene(module: str, strings_too: bool) -> None:
     """No import of a scene or its reference solution; in plots and compare not even a
     scene's name in the code (``__main__`` names the shipped 'sedov' as the example to run)."""

@@ -7,20 +7,20 @@ this size with its margin, stated where it is asserted (README "Paper I's 2D tes
 shipped-size numbers)."""
 from __future__ import annotations
 
-from functools import cache
-from pathlib import Path
 import shutil
 import tempfile
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import lattice_state, solver
-from pysph_iad.integrator import kdk_step
+
 from pysph_iad.io.diagnostics import conserved
+from pysph_iad.physics.terms.external import Frozen, UniformGravity
 from pysph_iad.reference.linear_modes import kh_rate, kh_sharp_rate, rt_rate, rt_sharp_rate
 from pysph_iad.studies.common import case_config, run_case
-from pysph_iad.terms.external import Frozen, UniformGravity
+from pysph_iad.timestepping.integrator import kdk_step
 
 
 # ---------------------------------------------------------------- the terms
@@ -242,8 +242,8 @@ def test_rt_restart_is_bit_exact_with_walls_and_gravity(tmp_path: Path) -> None:
     """A tiny RT box (nside 16) to t = 0.2, and the same restarted from its t = 0.1 snapshot:
     the scene's terms (gravity, frozen walls) and its field (frozen) come back from the
     namelist and the snapshot, so the two end bit for bit alike, the amplitude series too."""
-    from pysph_iad.driver import run
     from pysph_iad.io.snapshot import read_snapshot
+    from pysph_iad.run.driver import run
     cfg = case_config("rayleigh_taylor.nml", {"rayleigh_taylor": {"nside": 16},
                                               "run": {"t_end": 0.2}, "output": {"dt_snap": 0.1}})
     a, b = tmp_path / "a", tmp_path / "b"
@@ -264,6 +264,7 @@ def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) ->
     suite so that the README's command is checked): every run reaches t_end and the
     three figures and the table are written, one row per run."""
     import json
+
     from pysph_iad.studies import command
     assert command("instability-study")(["--quick", "--threads", "2", "--output", str(tmp_path)]) == 0
     for name in ("noh_profiles.png", "kh_growth.png", "rt_growth.png", "instability_study.md"):
@@ -282,9 +283,9 @@ def test_instability_study_quick_writes_its_figures_and_table(tmp_path: Path) ->
 def test_growth_scenes_refuse_a_box_their_mode_does_not_fit(nml, over, key) -> None:
     # GrowthScene's checks: the mode must divide the box width; KH is periodic in x and y,
     # RT in x only (walls in y) -- refused before any set-up, naming the key
-    from pysph_iad.errors import ConfigError
-    from pysph_iad.loader import load_config
-    from pysph_iad.shipped import shipped_namelist
+    from pysph_iad.config.shipped import shipped_namelist
+    from pysph_iad.core.errors import ConfigError
+    from pysph_iad.scenes.loader import load_config
     with pytest.raises(ConfigError, match=key):
         load_config(shipped_namelist(nml), over)
     load_config(shipped_namelist(nml))       # the shipped namelist itself passes

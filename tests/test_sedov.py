@@ -6,7 +6,6 @@ Small boxes (16^3 and 24^3) so that the default suite stays short; the paper-sca
 from __future__ import annotations
 
 import pytest
-
 from sedov_runs import sedov_result
 
 SCHEMES = ["std", "iad0", "iad0_vector"]

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from pysph_iad.loader import config_from_text
-from pysph_iad.io.diagnostics import conserved
-from pysph_iad.errors import ConfigError
-from pysph_iad.integrator import kdk_step
 from helpers import solver
-from pysph_iad.kernels import eta_from_nb
-from pysph_iad.setup.lattice import cubic
-from pysph_iad.state import ParticleState
+
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
+from pysph_iad.io.diagnostics import conserved
+from pysph_iad.scenes.ics.lattice import cubic
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.integrator import kdk_step
 
 
 def cold_sphere(nside: int = 14, u0: float = 0.05) -> ParticleState:

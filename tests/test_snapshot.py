@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import pysph_iad
-from pysph_iad.errors import SnapshotError
+from pysph_iad.core.errors import SnapshotError
+from pysph_iad.core.state import RESTART_FIELDS, ParticleState
 from pysph_iad.io.snapshot import latest_snapshot, read_snapshot, snapshot_name, write_snapshot
-from pysph_iad.state import RESTART_FIELDS, ParticleState
 
 ALL_FIELDS = (*RESTART_FIELDS, "pressure", "cs", "nneigh", "iad_fallback")
 # Values a careless float conversion (float32, text, shifting by the box origin) would alter.
@@ -193,7 +193,7 @@ def test_killed_writer_keeps_previous_snapshot(tmp_path: Path) -> None:
     path = write(tmp_path / "snapshot_0004.hdf5", old)
     script = textwrap.dedent(f"""
         import os, h5py, numpy as np
-        from pysph_iad.state import ParticleState
+        from pysph_iad.core.state import ParticleState
         from pysph_iad.io.snapshot import write_snapshot
         real, calls = h5py.Group.create_dataset, []
         def dying(self, *a, **k):

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from pysph_iad.driver import run
-from pysph_iad.errors import ConfigError
+from pysph_iad.core.errors import ConfigError
 from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
-from pysph_iad.loader import load_config
 from pysph_iad.reference.sedov_exact import SedovSolution
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import load_config
 from pysph_iad.scenes.snr import model
 from pysph_iad.scenes.snr.model import MSUN, PC, YR
 
@@ -149,7 +149,7 @@ def test_ambient_gap_clears_the_interface_and_the_counts_are_told():
     lattice point); the memory pre-check's count (model.particle_counts, through
     edges.particle_number) is the set-up's to 0.5% for both placements and gaps (measured
     <= 0.12% at 2000 ejecta)."""
-    from pysph_iad.edges import particle_number
+    from pysph_iad.run.edges import particle_number
     from pysph_iad.scenes.snr.remnant import centre, setup
     states = {}
     for gap in (0.0, 0.5):
@@ -180,8 +180,8 @@ def test_memory_check_refuses_a_paper_scale_remnant_beyond_memory(monkeypatch):
     """The driver's pre-check counts the snr's particles (it knew only particles / nside):
     the paper scale, 1.48e6 particles, needs ~1.5 GiB by the estimate and is refused with
     1 GiB available, accepted with 4."""
-    from pysph_iad import edges
-    from pysph_iad.errors import PysphError
+    from pysph_iad.core.errors import PysphError
+    from pysph_iad.run import edges
     cfg = load_config(NML, {"snr": {"ejecta_particles": 257776, "mass_ratio": 4.7}})
     n = edges.particle_number(cfg)
     # the set-up's with the shipped ambient_gap 0.5 (benchmarks/bench_snr_paper_scale.py)
@@ -265,6 +265,7 @@ def test_snr_study_quick_writes_table1_and_figures(tmp_path):
     SNAPSHOT` draws Fig. 5 of a snapshot alone with the same numbers; a smoke test of the
     study, not a measurement."""
     import json
+
     from pysph_iad.studies import command
     assert command("snr-study")(["--quick", "--model", "B", "--schemes", "std", "iad0",
                                  "--t-end-yr", "30", "--threads", "2", "--output", str(tmp_path)]) == 0

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pysph_iad.driver import run
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.loader import load_config
 from pysph_iad.reference.riemann_exact import RiemannSolution
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 

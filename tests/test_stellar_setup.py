@@ -1,4 +1,4 @@
-"""Checks of pysph_iad.setup.stellar_setup: equal-mass stars by stretched lattice and random sampling.
+"""Checks of pysph_iad.scenes.ics.stellar_setup: equal-mass stars by stretched lattice and random sampling.
 
 Measured (n = 3/2 star; the Kolmogorov-Smirnov distance D of the cumulative mass profile is
 independent of the profile, since the radial maps are monotone):
@@ -20,9 +20,15 @@ import pytest
 from scipy.spatial import cKDTree
 
 from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
-from pysph_iad.setup.stellar_setup import (RadialProfile, mass_profile_deviation,
-                                     polytrope_internal_energy, random_sampling, smoothing_lengths,
-                                     stretched_grid, to_state)
+from pysph_iad.scenes.ics.stellar_setup import (
+    RadialProfile,
+    mass_profile_deviation,
+    polytrope_internal_energy,
+    random_sampling,
+    smoothing_lengths,
+    stretched_grid,
+    to_state,
+)
 
 N = 5000
 
@@ -136,7 +142,7 @@ def test_sph_density_noise(star: Polytrope) -> None:
 
 
 def test_smoothing_lengths(star: Polytrope) -> None:
-    from pysph_iad.kernels import eta_from_nb
+    from pysph_iad.geometry.kernels import eta_from_nb
     s = stretched_grid(star, N, nb=64)
     eta = eta_from_nb(64, 3)
     assert 32 * math.pi * eta**3 / 3 == pytest.approx(64)

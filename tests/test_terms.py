@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import config, lattice_state, solver
-from pysph_iad.integrator import kdk_step
+
 from pysph_iad.io.diagnostics import conserved
-from pysph_iad.step import Step
-from pysph_iad.terms.conduction import Conduction
-from pysph_iad.terms.external import Braking
-from pysph_iad.terms.gravity import SelfGravity
-from pysph_iad.terms.hydro import Hydro
+from pysph_iad.physics.terms.conduction import Conduction
+from pysph_iad.physics.terms.external import Braking
+from pysph_iad.physics.terms.gravity import SelfGravity
+from pysph_iad.physics.terms.hydro import Hydro
+from pysph_iad.timestepping.integrator import kdk_step
+from pysph_iad.timestepping.step import Step
 
 
 def test_configuration_picks_the_terms() -> None:

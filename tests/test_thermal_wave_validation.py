@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from pysph_iad.driver import run
+from pysph_iad.run.driver import run
 from pysph_iad.studies.thermal_wave import case_config
 
 pytestmark = pytest.mark.validation

@@ -11,9 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import (
+    WORKER_MAX_1,
+    WORKER_MIN_2,
+    clustered_state,
+    lattice_state,
+    omp_threads,
+    other_threads_cpu,
+    solver,
+)
 
-from helpers import WORKER_MAX_1, WORKER_MIN_2, clustered_state, lattice_state, omp_threads, other_threads_cpu, solver
-from pysph_iad.step import set_threads
 
 
 @pytest.mark.parametrize("scheme", ["std", "iad0", "hybrid"])

@@ -8,7 +8,6 @@ here (0.090 at 32^3, 0.071 at 64^3). STD and vector IAD0 meet it; the tensor IAD
 from __future__ import annotations
 
 import pytest
-
 from sedov_runs import sedov_result
 
 pytestmark = pytest.mark.validation
@@ -39,10 +38,11 @@ def test_sedov_iad0_continuity_meets_the_issue(nside: int) -> None:
     standard SPH's on the same set-up (measured 0.0724 against 0.0777 at 32^3, 0.0536 against
     0.058 at 64^3), the hot centre's entropy kept (1.275, 1.294), E_kin/E within 3% of the
     exact 0.283 (0.290, 0.290), energy to 1e-3."""
+    from sedov_runs import sedov_run
+
     from pysph_iad.io.diagnostics import read_diagnostics
     from pysph_iad.io.snapshot import read_snapshot
     from pysph_iad.scenes.sedov.blast import hot_centre_entropy, measure
-    from sedov_runs import sedov_run
     cfg, odir, res = sedov_run(nside, "iad0", density="continuity")
     start = read_snapshot(odir / "snapshot_0000.hdf5")[0]
     diag = read_diagnostics(odir / "diagnostics.csv")

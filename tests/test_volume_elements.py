@@ -10,19 +10,18 @@ entropy with the tensor IAD0 (where standard volumes drain it).
 """
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
-
 from helpers import clustered_state, lattice_state, omp_threads, solver
-from pysph_iad.driver import run
-from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.loader import config_from_text
-from pysph_iad.step import VolumeElements
 from sedov_runs import sedov_run
 from test_conservation import rates
-from test_restart import K, THREADS, restart_matches
+from test_restart import THREADS, K, restart_matches
+
+from pysph_iad.io.diagnostics import read_diagnostics
+from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import config_from_text
+from pysph_iad.timestepping.step import VolumeElements
 
 SCHEMES = ["std", "iad0", "iad0_vector", "hybrid"]
 GEN = {"volume": "generalised"}
@@ -211,7 +210,7 @@ def test_initial_estimator_is_a_particle_constant() -> None:
 def _entropy_change(sph: dict, steps: int = 20) -> float:
     """max |d ln(P/rho^gamma)| of 20 steps of a jittered periodic lattice in motion, no
     viscosity, std gradients, a short step (courant 0.05: the leapfrog's part small)."""
-    from pysph_iad.integrator import kdk_step
+    from pysph_iad.timestepping.integrator import kdk_step
     st = lattice_state(3, 10, jitter=0.3, seed=8, vel_scale=0.05)
     st.u[:] = 1.0
     step = solver(3, "std", sph=sph, viscosity={"alpha": 0.0, "beta": 0.0}, timestep={"courant": 0.05})
@@ -251,7 +250,7 @@ def test_generalised_force_evaluation_is_independent_of_thread_count() -> None:
 
 
 def test_volume_keys_are_validated() -> None:
-    from pysph_iad.errors import ConfigError
+    from pysph_iad.core.errors import ConfigError
     with pytest.raises(ConfigError, match="volume_exponent"):
         config_from_text("&run scene='sedov' t_end=1 / &sph volume='generalised' volume_exponent=1.5 /")
     with pytest.raises(ConfigError, match="atwood_max"):
@@ -319,9 +318,9 @@ def test_star_relaxation_carries_the_volumes() -> None:
     1000 particles, tangential relaxation, generalised volumes)."""
     from pathlib import Path
 
-    from pysph_iad.loader import load_config
     from pysph_iad.scenes import polytrope as pt
-    from pysph_iad.step import Step
+    from pysph_iad.scenes.loader import load_config
+    from pysph_iad.timestepping.step import Step
 
     root = Path(__file__).resolve().parents[1]
     cfg = load_config(root / "inputs" / "polytrope_n1.5.nml",

@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pysph_iad.driver import run
-from pysph_iad.errors import ConfigError
+from pysph_iad.config.shipped import shipped_namelist
+from pysph_iad.core.errors import ConfigError
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
 from pysph_iad.io.snapshot import read_snapshot
-from pysph_iad.loader import load_config
-from pysph_iad.shipped import shipped_namelist
+from pysph_iad.run.driver import run
+from pysph_iad.scenes.loader import load_config
 
 N = 300
 K0, P, T_END = 0.5, 1.5, 3.0
@@ -203,6 +203,6 @@ def test_the_star_file_name_takes_the_scheme_and_the_particle_number(tmp_path) -
 
 def test_the_memory_precheck_counts_both_stars() -> None:
     # ``particles`` is per star: the driver's pre-check must size the whole binary
-    from pysph_iad.edges import particle_number
+    from pysph_iad.run.edges import particle_number
     cfg = load_config(shipped_namelist("wd_merger.nml"), {"wd_merger": {"particles": 1234}})
     assert particle_number(cfg) == 2468

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.state import ParticleState
+from pysph_iad.core.state import ParticleState
 
 COLUMNS = ("step", "time", "dt", "dt_criterion", "e_kin", "e_int", "e_pot", "e_tot", "px", "py", "pz",
            "lx", "ly", "lz", "com_x", "com_y", "com_z", "nneigh_min", "nneigh_mean",
@@ -30,8 +30,8 @@ def conserved(state: ParticleState, open_: np.ndarray | None = None) -> dict[str
     """The energies, linear and angular momentum and the centre of mass (a diagnostics row),
     in one serial pass (fortran sph_sums: the same for any thread count). ``open_`` (int8 per
     particle, block steps): the particles inside their step count with their predicted v and
-    u at the current time (``pysph_iad.blocksteps.open_steps``), with no copy of the state."""
-    from pysph_iad import _core
+    u at the current time (``pysph_iad.timestepping.blocksteps.open_steps``), with no copy of the state."""
+    from pysph_iad.core.extension import _core
     if open_ is None:
         open_ = np.zeros(state.n, dtype=np.int8)
     vel_pred = state.vel_pred if state.has("vel_pred") else state.vel

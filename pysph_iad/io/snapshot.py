@@ -9,7 +9,7 @@ Layout (gas is particle type 0, the only type we have):
   would no longer be bit-exact.  Tools that want box-relative positions subtract ``BoxOrigin``.
   ``BoxHigh`` exists because ``BoxOrigin + BoxSize`` need not round back to box_hi exactly.
 * ``/Units``     SWIFT's unit attributes, all 1.0: the code works in cgs / code units.
-* ``/PartType0`` one dataset per particle field the state holds (:mod:`pysph_iad.fields`:
+* ``/PartType0`` one dataset per particle field the state holds (:mod:`pysph_iad.core.fields`:
   every field whose role is not scratch, under its declared dataset name; exact bits, no
   compression, no float32).
 * ``/Parameters`` one string attribute per namelist key ``"group:key"``.
@@ -26,10 +26,10 @@ from typing import Any
 import h5py
 import numpy as np
 
-from pysph_iad import __version__
-from pysph_iad.errors import SnapshotError
-from pysph_iad.fields import BASE_FIELDS, by_dataset, field_spec
-from pysph_iad.state import ParticleState
+from pysph_iad.core.errors import SnapshotError
+from pysph_iad.core.fields import BASE_FIELDS, by_dataset, field_spec
+from pysph_iad.core.state import ParticleState
+from pysph_iad.core.version import __version__
 
 _RESERVED_RESTART = frozenset({"Step", "Time", "Dt", "ForcesValid", "NamelistText"})
 #: /Parameters entries written for the readers, not namelist keys

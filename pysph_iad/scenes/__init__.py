@@ -7,12 +7,32 @@ protocol and the registry are :mod:`pysph_iad.scenes.base`.
 """
 from __future__ import annotations
 
-from pysph_iad.groups import (register_scene_params, registered_scenes, scene_params_class,  # noqa: F401
-                              scene_registry, unregister_scene_params)
-from pysph_iad.scenes.base import (ExactSolution, Metric, Scene, find_scene, get_scene,  # noqa: F401
-                                   register_scene, scenes, unregister_scene)
-from pysph_iad.scenes import polytrope, sedov, thermal_wave  # noqa: E402,F401
-from pysph_iad.scenes import snr  # noqa: E402,F401
-from pysph_iad.scenes import kelvin_helmholtz, noh, rayleigh_taylor  # noqa: E402,F401
-from pysph_iad.scenes import wd_merger  # noqa: E402,F401
-from pysph_iad.scenes import ic_file, sod  # noqa: E402,F401
+from pysph_iad.config.groups import (  # noqa: F401
+                              register_scene_params,
+                              registered_scenes,
+                              scene_params_class,
+                              scene_registry,
+                              unregister_scene_params,
+)
+from pysph_iad.scenes import (  # noqa: E402,F401  # noqa: E402,F401  # noqa: E402,F401
+                              ic_file,
+                              kelvin_helmholtz,
+                              noh,
+                              polytrope,
+                              rayleigh_taylor,
+                              sedov,
+                              snr,  # noqa: E402,F401
+                              sod,
+                              thermal_wave,
+                              wd_merger,  # noqa: E402,F401
+)
+from pysph_iad.scenes.base import (  # noqa: F401
+                              ExactSolution,
+                              Metric,
+                              Scene,
+                              find_scene,
+                              get_scene,
+                              register_scene,
+                              scenes,
+                              unregister_scene,
+)

@@ -6,7 +6,7 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
 
 ============================================  ==================================================
 ``name``, ``params``                          the registry; the loader builds ``&<name>`` from
-                                              ``params`` (:func:`pysph_iad.loader.load_config`)
+                                              ``params`` (:func:`pysph_iad.scenes.loader.load_config`)
 ``cross_check(cfg) -> [(group, key, msg)]``   the loader, once the namelist is valid, before
                                               any work: each problem becomes a line of the one
                                               ConfigError naming file, group and key
@@ -15,7 +15,7 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
 ``setup(cfg, outdir) -> ParticleState``       the driver, for a new run (not on ``--restart``)
 ``particle_number(cfg) -> int | None``        the driver's memory pre-check, before set-up
                                               (None: the ``particles`` / ``nside`` keys)
-``terms(cfg) -> [Term]``                      ``Step.from_config``: force terms the scene adds
+``terms(cfg) -> [Term]``                      :func:`step_for`: force terms the scene adds
                                               to the step, after the configuration's (an
                                               external force: the merger's braking, the
                                               Rayleigh-Taylor box's gravity and walls); their
@@ -67,14 +67,14 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Mapping
 
-from pysph_iad.errors import ConfigError
-from pysph_iad.groups import register_scene_params, unregister_scene_params
+from pysph_iad.config.groups import register_scene_params, unregister_scene_params
+from pysph_iad.core.errors import ConfigError
 
 if TYPE_CHECKING:  # (annotations only: this module imports no numpy)
     import numpy as np
 
-    from pysph_iad.config import Config
-    from pysph_iad.state import ParticleState
+    from pysph_iad.config.schema import Config
+    from pysph_iad.core.state import ParticleState
 
 #: The radial quantities of the profile figures, and the names an exact solution's profiles use.
 QUANTITIES = ("density", "radial velocity", "pressure", "specific internal energy")
@@ -101,7 +101,7 @@ class ExactSolution:
 
 @dataclass(frozen=True)
 class Picture:
-    """One kernel-rendered picture ``plot`` and ``frames`` draw (:mod:`pysph_iad.render`),
+    """One kernel-rendered picture ``plot`` and ``frames`` draw (:mod:`pysph_iad.analysis.render`),
     written as ``<snapshot stem>_<name>.png``.
 
     ``field``: a particle field's attribute name ("rho" renders the density itself, weights
@@ -157,12 +157,12 @@ class Metric:
 
 class Scene:
     """Base class of a scene: override what the scene has (see the module's table). Every
-    method receives the validated :class:`~pysph_iad.config.Config`; ``cfg.scene`` is the
+    method receives the validated :class:`~pysph_iad.config.schema.Config`; ``cfg.scene`` is the
     scene's ``params`` instance."""
 
     name: ClassVar[str] = ""
     params: ClassVar[type | None] = None
-    #: extra per-particle fields the scene's particles carry (declared in pysph_iad.fields)
+    #: extra per-particle fields the scene's particles carry (declared in pysph_iad.core.fields)
     fields: ClassVar[tuple[str, ...]] = ()
     #: the columns of monitor()'s rows (after step, time); none: no scene_diagnostics.csv
     monitor_columns: ClassVar[tuple[str, ...]] = ()
@@ -176,7 +176,7 @@ class Scene:
         raise NotImplementedError(f"scene {self.name!r} defines no setup")
 
     def terms(self, cfg: "Config") -> list:
-        """Force terms (:class:`pysph_iad.terms.base.Term`) the scene adds to every step of
+        """Force terms (:class:`pysph_iad.physics.terms.base.Term`) the scene adds to every step of
         its runs, after those the configuration switches on (default: none). An external
         force's ``energy_rate`` is integrated by the driver into diagnostics' ``e_work``."""
         return []
@@ -214,7 +214,7 @@ class Scene:
 
     def particle_number(self, cfg: "Config") -> int | None:
         """The number of particles the set-up will make, told from the parameters without
-        building them (the driver's memory pre-check, pysph_iad.edges); None: the generic
+        building them (the driver's memory pre-check, pysph_iad.run.edges); None: the generic
         ``particles`` / ``nside`` keys, or unknown. Keep it cheap (no set-up)."""
         return None
 
@@ -350,10 +350,20 @@ def find_scene(name: str | None) -> Scene | None:
     return _SCENES.get(name) if name else None
 
 
+def step_for(cfg: "Config") -> Any:
+    """The step of a configuration with its scene's own force terms (``Scene.terms(cfg)``: the
+    merger's braking, the Rayleigh-Taylor box's gravity and walls):
+    :meth:`pysph_iad.timestepping.step.Step.from_config` with them. The step is imported here,
+    when called, so that validation stays free of numpy."""
+    from pysph_iad.timestepping.step import Step
+    scene = find_scene(cfg.run.scene)
+    return Step.from_config(cfg, scene.terms(cfg) if scene is not None else ())
+
+
 def scenes() -> Mapping[str, Scene]:
     """Read-only view: name -> scene."""
     return MappingProxyType(_SCENES)
 
 
-__all__ = ["QUANTITIES", "ExactSolution", "Metric", "ModuleScene", "Picture", "default_pictures", "Problem", "Scene", "find_scene", "lazy_attributes",
+__all__ = ["QUANTITIES", "ExactSolution", "Metric", "ModuleScene", "Picture", "default_pictures", "Problem", "Scene", "find_scene", "lazy_attributes", "step_for",
            "get_scene", "register_scene", "scenes", "unregister_scene"]

@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                   "[--quick] [--schemes S ...] [--ejecta N] [--reuse] --output DIR"),
     "instability-study": ("pysph_iad.studies.instability",
                           "[--quick] [--reuse] [--scenes noh kelvin_helmholtz rayleigh_taylor] --output DIR"),
+    "iad-overhead-study": ("pysph_iad.studies.iad_overhead",
+                           "[--quick] [--huge] [--sizes N,...] [--threads 1,2] [--theta03-sizes N,...] [--json F]"),
     "peer-suite": ("pysph_iad.studies.peers",
                    "--swift-src DIR [--swift BIN] [--problem sod|kh] [--n 64] [--l2 256] [--runs ...] [--json F]"),
     "merger-study": ("pysph_iad.studies.merger",

@@ -52,7 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from pysph_iad.errors import PysphError
+from pysph_iad.core.errors import PysphError
 from pysph_iad.studies import common
 
 SCENES = ("sedov", "thermal_wave", "polytrope")
@@ -181,7 +181,7 @@ def run_point(scene: str, method: str, size: int, outdir: Path, threads: int | N
               quick: bool = False, reuse: bool = False, poly_t_end: float | None = None) -> Point:
     """One case in ``outdir``: its report, error and cost (``reuse``: a finished run is measured
     again from its files and keeps the cost recorded when it ran)."""
-    from pysph_iad.step import set_threads
+    from pysph_iad.timestepping.step import set_threads
 
     cfg = common.case_config(NAMELISTS[scene], overrides(scene, method, size, quick, poly_t_end))
     outdir = Path(outdir)

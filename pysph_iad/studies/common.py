@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from pysph_iad.config import Config
-from pysph_iad.errors import PysphError
-from pysph_iad.loader import load_config
-from pysph_iad.shipped import shipped_namelist
+from pysph_iad.config.schema import Config
+from pysph_iad.config.shipped import shipped_namelist
+from pysph_iad.core.errors import PysphError
+from pysph_iad.scenes.loader import load_config
 
 FIGURE_DPI = 110
 
@@ -90,8 +90,8 @@ def run_case(cfg: Config, outdir: Path, threads: int | None = None, reuse: bool 
     own). ``reuse``: a run there that already reached t_end (see :func:`finished_state`) is
     not run again but measured again from its files, by the scene's report, so that the
     table follows the current measurement code."""
-    from pysph_iad.driver import run
     from pysph_iad.io.diagnostics import read_diagnostics
+    from pysph_iad.run.driver import run
     from pysph_iad.scenes.base import get_scene
 
     outdir = Path(outdir)

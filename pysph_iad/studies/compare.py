@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from pysph_iad.loader import config_from_text
+from pysph_iad.analysis.plots import exact_for, radial_fields
+from pysph_iad.core.errors import PysphError
 from pysph_iad.io.diagnostics import read_diagnostics
-from pysph_iad.errors import PysphError
 from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
-from pysph_iad.plots import exact_for, radial_fields
 from pysph_iad.scenes.base import Scene, find_scene
+from pysph_iad.scenes.loader import config_from_text
 
 
 def summarise(run_dir: Path) -> dict:

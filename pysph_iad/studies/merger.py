@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from pysph_iad.errors import PysphError
+from pysph_iad.core.errors import PysphError
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
 from pysph_iad.studies import common
 
@@ -201,8 +201,8 @@ def figure_omega(results: list[dict], path: Path) -> Path:
 
 def pictures(results: list[dict], outdir: Path, npix: int = 256) -> list[Path]:
     """The snapshots nearest the paper's times (Figs. 10-11) and the last one (Fig. 13)."""
+    from pysph_iad.analysis.pictures import draw_snapshot
     from pysph_iad.io.snapshot import read_snapshot
-    from pysph_iad.pictures import draw_snapshot
     out = []
     for r in results:
         snaps = common.snapshots(Path(r["outdir"]))

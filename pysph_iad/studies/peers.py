@@ -39,7 +39,7 @@ from typing import Callable
 
 import numpy as np
 
-from pysph_iad.shipped import shipped_file
+from pysph_iad.config.shipped import shipped_file
 
 #: our three configurations: the default preset, the paper's iad0, standard SPH
 RUNS: dict[str, dict[str, str]] = {"default": {}, "paper": {"preset": "paper"},
@@ -47,10 +47,11 @@ RUNS: dict[str, dict[str, str]] = {"default": {}, "paper": {"preset": "paper"},
 SOD_T_END, SOD_X0, SOD_WINDOW = 0.2, 1.0, 0.5
 #: the KH problem's seeded mode (SWIFT's makeIC: sin(4 pi x) at y = 1/4, 3/4) and its states
 KH_K, KH_LAYERS, KH_DV, KH_RHO = 4.0 * np.pi, (0.25, 0.75), 1.0, (2.0, 1.0)
-#: the window of the growth fit: from the first snapshot after the seed's start-up (the
-#: Gaussian seed reshapes into the interface's eigenmode over ~0.1) to the end of the linear
-#: phase (M ~ 0.3 of the shear, measured: the amplitudes saturate from t ~ 0.5)
-KH_WINDOW = (0.1, 0.4)
+#: the window of the growth fit: from the end of the seed's start-up (its Gaussian envelope
+#: reshapes into the layer's eigenmode: M falls from its first value to a minimum at t ~ 0.1)
+#: while M stays below a tenth of the shear |dv| (the linear phase; measured at L2 = 64-128:
+#: M(0.5) = 0.05-0.08)
+KH_WINDOW = (0.1, 0.5)
 KH_T_END, KH_DT_SNAP = 1.0, 0.025
 
 
@@ -149,16 +150,28 @@ def make_ic(problem: Problem, src: Path, work: Path, n: int, l2: int) -> Path:
     return work / problem.ic_name
 
 
-def ours(problem: Problem, ic: Path, run: str, threads: int, out: Path) -> dict:
-    """One of our configurations on the IC file, measured."""
-    from pysph_iad.driver import run as run_sph
-    from pysph_iad.loader import load_config
-    cfg = load_config(shipped_file(*problem.namelist.split("/")), {"ic_file": {"file": str(ic)}, "sph": RUNS[run]})
-    t0 = time.perf_counter()
-    res = run_sph(cfg, output_dir=out, quiet=True, threads=threads)
-    wall = time.perf_counter() - t0
-    st = res.state
-    row = {"code": "pysph_iad", "run": run, "n": st.n, "steps": res.steps, "wall": wall}
+def ours(problem: Problem, ic: Path, run: str, threads: int, out: Path, reuse: bool = False) -> dict:
+    """One of our configurations on the IC file, measured (with ``reuse``, a finished run in
+    ``out`` is measured again instead of run: its ``run.json`` holds n, steps and wall)."""
+    from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+    from pysph_iad.run.driver import run as run_sph
+    from pysph_iad.scenes.loader import load_config
+    done = out / "run.json"
+    if reuse and done.is_file():
+        row = json.loads(done.read_text())
+        path = latest_snapshot(out)
+        if path is None:
+            raise SystemExit(f"peer-suite: {done} without snapshots")
+        st, _ = read_snapshot(path)
+    else:
+        cfg = load_config(shipped_file(*problem.namelist.split("/")),
+                          {"ic_file": {"file": str(ic)}, "sph": RUNS[run]})
+        t0 = time.perf_counter()
+        res = run_sph(cfg, output_dir=out, quiet=True, threads=threads)
+        st = res.state
+        row = {"code": "pysph_iad", "run": run, "n": st.n, "steps": res.steps,
+               "wall": time.perf_counter() - t0, "threads": threads}
+        done.write_text(json.dumps(row) + "\n")
     if problem.name == "sod":
         row["l1"] = sod_l1(st.pos[:, 0], st.rho, st.time)
     else:
@@ -166,20 +179,28 @@ def ours(problem: Problem, ic: Path, run: str, threads: int, out: Path) -> dict:
     return row
 
 
-def swift(problem: Problem, binary: Path, work: Path, threads: int) -> dict:
+def swift(problem: Problem, binary: Path, work: Path, threads: int, reuse: bool = False) -> dict:
     """SWIFT on the same file with its example's parameter file (for kh: to our t_end, our
     snapshot interval)."""
+    done = work / "swift_run.json"
+    if reuse and done.is_file():
+        return _swift_measure(problem, work, json.loads(done.read_text()))
     extra = [] if problem.name == "sod" else [
-        f"-P=TimeIntegration:time_end:{KH_T_END}", f"-P=Snapshots:delta_time:{KH_DT_SNAP}"]
+        f"--param=TimeIntegration:time_end:{KH_T_END}", f"--param=Snapshots:delta_time:{KH_DT_SNAP}"]
     t0 = time.perf_counter()
     p = subprocess.run([str(binary), "--hydro", f"--threads={threads}", *extra, problem.yml], cwd=work,
                        capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if p.returncode != 0:
         raise SystemExit(f"swift failed ({p.returncode}): {p.stderr[-800:]}")
-    snaps = sorted(work.glob(f"{problem.snap_prefix}[0-9]*.hdf5"))
-    row = {"code": "swift", "run": "sphenix", "steps": None, "wall": wall}
+    row = {"code": "swift", "run": "sphenix", "steps": None, "wall": wall, "threads": threads}
+    done.write_text(json.dumps(row) + "\n")
+    return _swift_measure(problem, work, row)
+
+
+def _swift_measure(problem: Problem, work: Path, row: dict) -> dict:
     import h5py
+    snaps = sorted(work.glob(f"{problem.snap_prefix}[0-9]*.hdf5"))
     with h5py.File(snaps[-1], "r") as f:
         t = float(np.ravel(f["Header"].attrs["Time"])[0])
         x = f["PartType0/Coordinates"][:, 0]
@@ -219,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", default=",".join(RUNS))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--reuse", action="store_true", help="measure the finished runs in --work again "
+                    "(their IC file kept) instead of running them")
     a = ap.parse_args(argv)
     problem = PROBLEMS[a.problem]
     bad = [r for r in a.runs.split(",") if r and r not in RUNS]
@@ -227,13 +250,15 @@ def main(argv: list[str] | None = None) -> int:
     if not (a.swift_src / "examples" / "HydroTests" / problem.example).is_dir():
         ap.error(f"--swift-src: {a.swift_src} has no examples/HydroTests/{problem.example}")
     work = a.work or Path(tempfile.mkdtemp(prefix="peer_suite_")) / problem.example
-    ic = make_ic(problem, a.swift_src, work, a.n, a.l2)
+    ic = work / problem.ic_name
+    if not (a.reuse and ic.is_file()):
+        ic = make_ic(problem, a.swift_src, work, a.n, a.l2)
     rows = []
     for run in filter(None, a.runs.split(",")):
-        rows.append(ours(problem, ic, run, a.threads, work / f"pysph_{run}"))
+        rows.append(ours(problem, ic, run, a.threads, work / f"pysph_{run}", a.reuse))
         print(rows[-1], flush=True)
     if a.swift is not None:
-        rows.append(swift(problem, a.swift, work, a.threads))
+        rows.append(swift(problem, a.swift, work, a.threads, a.reuse))
         print(rows[-1], flush=True)
     print("\n" + table(problem, rows, a.n, a.l2))
     if a.json:

@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from pysph_iad.config import Config
+from pysph_iad.config.schema import Config
+from pysph_iad.core.errors import PysphError
 from pysph_iad.io.diagnostics import read_diagnostics, read_series
-from pysph_iad.errors import PysphError
 from pysph_iad.studies import common
 
 NAMELISTS = {1.5: "polytrope_n1.5.nml", 2.5: "polytrope_n2.5.nml"}

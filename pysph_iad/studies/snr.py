@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from pysph_iad.errors import PysphError
+from pysph_iad.core.errors import PysphError
 from pysph_iad.io.diagnostics import read_series
 from pysph_iad.scenes.snr.model import PC, YR
 from pysph_iad.studies import common
@@ -151,8 +151,8 @@ def write_tables(results: dict[str, dict], outdir: Path, note: str,
 
 def figure_slices(runs: dict[str, common.CaseRun], path: Path) -> Path:
     """Fig. 4: YZ density slices, rows = cases, columns = the snapshots nearest t_end/2 and t_end."""
+    from pysph_iad.analysis.pictures import render_picture
     from pysph_iad.io.snapshot import read_snapshot
-    from pysph_iad.pictures import render_picture
     from pysph_iad.scenes.snr.remnant import pictures
 
     fig = Figure(figsize=(8, 3.8 * len(runs)), layout="constrained")
@@ -234,7 +234,7 @@ def fig5_figure(cfg, state, path: Path, name: str = "") -> tuple[Path, dict]:
 def fig5_from_snapshot(snapshot: Path, outdir: Path, log=print) -> list[Path]:
     """``snr-study --fig5 SNAPSHOT``: Fig. 5 of one snapshot of an snr run (its own namelist)."""
     from pysph_iad.io.snapshot import read_snapshot
-    from pysph_iad.loader import config_from_text
+    from pysph_iad.scenes.loader import config_from_text
     state, meta = read_snapshot(snapshot, ("origin",))
     if not meta.namelist_text.strip():
         raise PysphError(f"{snapshot}: the snapshot holds no namelist")
@@ -258,8 +258,8 @@ def study(outdir: Path, schemes=SCHEMES, generalised: bool = False, ejecta: int 
           placement: str | None = None, delta: float | None = None, quick: bool = False,
           threads: int | None = None, reuse: bool = False, t_end_yr: float | None = None,
           log=print, model: str | None = None, ambient_gap: float | None = None) -> dict:
-    from pysph_iad.scenes.snr.remnant import profile_figure
     from pysph_iad.io.snapshot import latest_snapshot, read_snapshot
+    from pysph_iad.scenes.snr.remnant import profile_figure
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)

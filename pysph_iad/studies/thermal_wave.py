@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from pysph_iad.config import Config
-from pysph_iad.scenes import thermal_wave as tw
+from pysph_iad.config.schema import Config
 from pysph_iad.io.snapshot import read_snapshot
+from pysph_iad.scenes import thermal_wave as tw
 from pysph_iad.studies import common
 
 NAMELISTS = {"lattice": "thermal_wave.nml", "perturbed": "thermal_wave_perturbed.nml"}

@@ -33,10 +33,10 @@ from typing import Any
 import h5py
 import numpy as np
 
-from pysph_iad.config import Config
-from pysph_iad.errors import SnapshotError
-from pysph_iad.kernels import eta_from_nb
-from pysph_iad.state import ParticleState
+from pysph_iad.config.schema import Config
+from pysph_iad.core.errors import SnapshotError
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
 
 #: the datasets read, with the other names they go by
 NAMES = {"Coordinates": ("Coordinates",), "Velocities": ("Velocities",),
@@ -300,7 +300,7 @@ def _from_entropy(cfg: Config, pos: np.ndarray, mass: np.ndarray, entropy: np.nd
                   box: np.ndarray) -> np.ndarray:
     """u = A rho^(gamma-1)/(gamma-1) with rho from a density solve at the set-up (the run's
     kernel and nb; the periodic &domain)."""
-    from pysph_iad import lib
+    from pysph_iad.timestepping import arrays as lib
     ndim, gamma = cfg.domain.ndim, cfg.eos.gamma
     lo = np.asarray(cfg.domain.box_lo[:ndim], dtype=float)
     periodic = all(cfg.domain.periodic[:ndim])

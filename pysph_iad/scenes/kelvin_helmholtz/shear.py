@@ -5,7 +5,7 @@ Set-up (McNally et al. 2012, their eqs. 1-4, on any box): with y measured from b
 of the box height L_y, rho = rho1 - rho_m exp((y - 1/4)/delta) for y < 1/4, rho2 + rho_m
 exp((1/4 - y)/delta) for 1/4 <= y < 1/2, and mirrored about 1/2 (rho_m = (rho1 - rho2)/2;
 delta in box units), v_x likewise between v1 and v2; P uniform; v_y = A sin(k x). Equal-mass
-particles in rows (:func:`pysph_iad.setup.strata.strata`): square cells of side sqrt(m/rho)
+particles in rows (:func:`pysph_iad.scenes.ics.strata.strata`): square cells of side sqrt(m/rho)
 in each layer, nside per unit length at rho1, so a density ratio of 2 is sqrt(2) more
 particles per length in the band, and the rows follow the smoothed profile. u = P / ((gamma -
 1) rho(y)) from the profile at each particle.
@@ -16,14 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
-from pysph_iad.kernels import eta_from_nb
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
 from pysph_iad.reference.linear_modes import kh_rate, kh_sharp_rate
 from pysph_iad.scenes.base import Picture
-from pysph_iad.scenes.mode_growth import (add_growth_fit, growth_figure, mode_amplitude, series,
-                                          write_report)
-from pysph_iad.setup.strata import strata
-from pysph_iad.state import ParticleState
+from pysph_iad.scenes.ics.strata import strata
+from pysph_iad.scenes.mode_growth import add_growth_fit, growth_figure, mode_amplitude, series, write_report
 
 
 def _box(cfg: Config) -> tuple[float, float, float, float]:

@@ -7,8 +7,13 @@ when a method runs. Its functions are reachable here too (``pysph_iad.scenes.pol
 """
 from __future__ import annotations
 
-from pysph_iad.scenes.base import (Metric, ModuleScene, lazy_attributes, register_scene,
-                                   self_gravitating_problems)
+from pysph_iad.scenes.base import (
+    Metric,
+    ModuleScene,
+    lazy_attributes,
+    register_scene,
+    self_gravitating_problems,
+)
 from pysph_iad.scenes.polytrope.params import PolytropeParams
 
 

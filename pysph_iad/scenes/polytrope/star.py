@@ -2,9 +2,9 @@
 
 Set-up: a Lane-Emden star of index n, mass M and radius R (:mod:`pysph_iad.reference.lane_emden`,
 with the run's G), N equal-mass particles placed by its density profile (random radial
-sampling as in the paper, or a stretched lattice; :mod:`pysph_iad.setup.stellar_setup`), each given
+sampling as in the paper, or a stretched lattice; :mod:`pysph_iad.scenes.ics.stellar_setup`), each given
 the model's u = P/((gamma - 1) rho) at its radius, then relaxed non-radially
-(:func:`pysph_iad.setup.relaxation.relax` with the run's own SPH scheme and gravity: the particles
+(:func:`pysph_iad.scenes.ics.relaxation.relax` with the run's own SPH scheme and gravity: the particles
 move only on their spheres, damped, until the rms tangential force falls below relax_tol of
 the pressure-force scale). The relaxed star is written to ``relaxed_star.hdf5`` in the output
 folder; ``&polytrope relaxed_star = '<that file>'`` starts a later run (or another scene)
@@ -30,16 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
+from pysph_iad.config.schema import Config
+from pysph_iad.core.errors import ConfigError
+from pysph_iad.core.fields import field_spec
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.diagnostics import conserved, read_diagnostics, read_series
-from pysph_iad.errors import ConfigError
-from pysph_iad.scenes.base import ExactSolution, Picture
-from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
-from pysph_iad.setup.relaxation import relax
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
-from pysph_iad.fields import field_spec
-from pysph_iad.state import ParticleState
-from pysph_iad.setup.stellar_setup import random_sampling, stretched_grid, to_state
+from pysph_iad.reference.lane_emden import MSUN_CGS, Polytrope
+from pysph_iad.scenes.base import ExactSolution, Picture
+from pysph_iad.scenes.ics.relaxation import relax
+from pysph_iad.scenes.ics.stellar_setup import random_sampling, stretched_grid, to_state
 
 RELAXED_NAME = "relaxed_star.hdf5"
 
@@ -113,7 +113,7 @@ def relax_star(cfg: Config, state: ParticleState, log=print) -> tuple[ParticleSt
     damped on half a dynamical time, each particle's u following its model adiabat,
     u = A rho^(gamma-1)/(gamma-1) with the SPH density, so that the star settles into the
     equilibrium of the discretised equations. 'tangential_free': the one, then the other."""
-    from pysph_iad.step import Step
+    from pysph_iad.timestepping.step import Step
 
     p = cfg.scene
     star = model(cfg)

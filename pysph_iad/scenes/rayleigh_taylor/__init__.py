@@ -2,7 +2,7 @@
 ``&rayleigh_taylor``; paper I's 2D test, set up after Abel 2011 and Frontiere et al. 2017).
 
 Heavy gas over light in a uniform field g along -y, periodic in x, between two layers of
-frozen particles (the walls; :class:`pysph_iad.terms.external.Frozen`), hydrostatic pressure,
+frozen particles (the walls; :class:`pysph_iad.physics.terms.external.Frozen`), hydrostatic pressure,
 a smoothed interface and a seeded single mode. The scene adds the terms ``UniformGravity`` and
 ``Frozen``, records the mode amplitude every step and fits its growth rate against
 sqrt(A k g) and the smoothed interface's incompressible rate. Implementation: :mod:`.box`.

@@ -5,7 +5,7 @@ The gas fills the &domain box (x periodic, y from box_lo to box_hi); below and a
 same profile continues into two layers of frozen particles (``frozen`` = 1, zero velocity,
 u and position fixed: the walls), each thicker than two kernel supports so that every gas
 particle's neighbours, and their own neighbours, are all there. Equal-mass particles in rows
-(:func:`pysph_iad.setup.strata.strata`), density rho(y) = rho_l + (rho_h - rho_l)/(1 +
+(:func:`pysph_iad.scenes.ics.strata.strata`), density rho(y) = rho_l + (rho_h - rho_l)/(1 +
 exp(-(y - y0)/delta)) with y0 the middle of the box, pressure hydrostatic, P(y) = p_interface +
 g int_y^y0 rho dy, u = P / ((gamma - 1) rho(y)). The mode: v_y = A cos(k x) exp(-k |y - y0|)
 and its divergence-free v_x (the sharp interface's eigenfunction shape); the amplitude is
@@ -18,14 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
-from pysph_iad.kernels import eta_from_nb
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
 from pysph_iad.reference.linear_modes import rt_rate, rt_sharp_rate
 from pysph_iad.scenes.base import Picture
-from pysph_iad.scenes.mode_growth import (add_growth_fit, growth_figure, mode_amplitude, series,
-                                          write_report)
-from pysph_iad.setup.strata import strata
-from pysph_iad.state import ParticleState
+from pysph_iad.scenes.ics.strata import strata
+from pysph_iad.scenes.mode_growth import add_growth_fit, growth_figure, mode_amplitude, series, write_report
 
 
 def _box(cfg: Config) -> tuple[float, float, float, float]:
@@ -97,7 +96,7 @@ def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:
 def terms(cfg: Config) -> list:
     """Uniform gravity along -y, then the frozen walls (last: they zero their rates after
     every other term)."""
-    from pysph_iad.terms.external import Frozen, UniformGravity
+    from pysph_iad.physics.terms.external import Frozen, UniformGravity
     return [UniformGravity((0.0, -cfg.scene.g, 0.0)), Frozen()]
 
 

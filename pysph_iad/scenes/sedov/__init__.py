@@ -9,7 +9,6 @@ from __future__ import annotations
 from pysph_iad.scenes.base import Metric, ModuleScene, lazy_attributes, register_scene
 from pysph_iad.scenes.sedov.params import SedovParams
 
-
 #: the &timestep of the README's Sedov method tables, the method tests and the studies that
 #: compare schemes (``accuracy-study``, ``benchmarks/method_table.py``): global steps with the
 #: per-particle criterion at courant 0.2, which hold the time integration fixed and exactly

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
-from pysph_iad.kernels import Kernel, eta_from_nb
-from pysph_iad.setup.lattice import close_packed, cubic
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import Kernel, eta_from_nb
 from pysph_iad.reference.sedov_exact import SedovSolution
 from pysph_iad.scenes.base import ExactSolution, Picture
-from pysph_iad.state import ParticleState
+from pysph_iad.scenes.ics.lattice import close_packed, cubic
 
 
 def setup(cfg: Config, outdir: Path | None = None) -> ParticleState:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pysph_iad.namelist import param
+from pysph_iad.config.namelist import param
 
 
 @dataclass(frozen=True, kw_only=True)

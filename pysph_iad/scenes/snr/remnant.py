@@ -4,11 +4,11 @@ object is :data:`pysph_iad.scenes.snr.SCENE`; the analytic model is :mod:`.model
 Set-up (cgs; the box centre c is the explosion centre):
 
 * ejecta: the profile of eqs. 19-21 at t0 cut at R_ej, ``ejecta_particles`` equal masses
-  M(<R_ej)/N placed by the mass profile (:mod:`pysph_iad.setup.stellar_setup`: random radii
+  M(<R_ej)/N placed by the mass profile (:mod:`pysph_iad.scenes.ics.stellar_setup`: random radii
   and directions, in mirror pairs x, -x so that the centre of mass is c exactly, or Herant's
   stretched lattice, symmetric too), u from ``t_ejecta``; the random set is relaxed
   tangentially at fixed radii under its own SPH pressure forces
-  (:func:`pysph_iad.setup.relaxation.relax`, the run's scheme, no gravity). Then shifted by
+  (:func:`pysph_iad.scenes.ics.relaxation.relax`, the run's scheme, no gravity). Then shifted by
   what round-off left of its centre of mass, and given v = (x - c)/t0 plus the perturbation
   of eq. 22, dv_r = delta (1 - exp(-(r/R_ej)^2)) cos(m theta) (theta the polar angle about z),
   less the perturbation's net momentum (zero for mirror pairs but for round-off, and for the
@@ -50,11 +50,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
 from pysph_iad.scenes.base import ExactSolution, Picture
-from pysph_iad.scenes.snr.model import (PC, YR, ambient_cell, ejecta_totals, internal_energy,
-                                        sedov_radius)
-from pysph_iad.state import ParticleState
+from pysph_iad.scenes.snr.model import PC, YR, ambient_cell, ejecta_totals, internal_energy, sedov_radius
 
 R_BAR = 2.5 * PC          # Table 1 normalises the centre-of-mass drift by 2.5 pc
 FS_ONSET = 1.2            # forward shock: the jump starts where the density exceeds this x rho_AM
@@ -72,7 +71,7 @@ def centre(cfg: Config) -> np.ndarray:
 # ------------------------------------------------------------------ set-up
 def ejecta_profile(cfg: Config):
     """The ejecta's density at t0 against radius, cut at R_ej (a RadialProfile of that mass)."""
-    from pysph_iad.setup.stellar_setup import RadialProfile
+    from pysph_iad.scenes.ics.stellar_setup import RadialProfile
     p = cfg.scene
     tot = ejecta_totals(p.ejecta_mass, p.e51, p.t0, p.r_ej * PC)
     a, ve, t0 = tot["A"], tot["v_e"], p.t0
@@ -93,8 +92,13 @@ def bcc_lattice(lo: np.ndarray, hi: np.ndarray, cell: float) -> tuple[np.ndarray
 
 def place_ejecta(cfg: Config) -> ParticleState:
     """The ejecta particles about the origin, at rest (ids 1..N), before any relaxation."""
-    from pysph_iad.setup.stellar_setup import (StarSetup, random_sampling, smoothing_lengths,
-                                               stretched_grid, to_state)
+    from pysph_iad.scenes.ics.stellar_setup import (
+        StarSetup,
+        random_sampling,
+        smoothing_lengths,
+        stretched_grid,
+        to_state,
+    )
     p = cfg.scene
     prof = ejecta_profile(cfg)
     n = p.ejecta_particles
@@ -116,8 +120,8 @@ def place_ejecta(cfg: Config) -> ParticleState:
 
 def relax_ejecta(cfg: Config, ej: ParticleState, log=print) -> tuple[ParticleState, dict]:
     """Tangential relaxation of the ejecta alone (about the origin) with the run's scheme."""
-    from pysph_iad.setup.relaxation import relax, solver_accelerations
-    from pysph_iad.step import Step
+    from pysph_iad.scenes.ics.relaxation import relax, solver_accelerations
+    from pysph_iad.timestepping.step import Step
     p = cfg.scene
     shifted = ej.copy()
     shifted.pos = shifted.pos + centre(cfg)          # inside the run's box
@@ -160,7 +164,7 @@ def _interface_gap(ej: np.ndarray, amb: np.ndarray, c: np.ndarray, r_ej: float, 
 def setup(cfg: Config, outdir: Path | None = None, log=print) -> ParticleState:
     """Ejecta and ambient medium (see the module's docstring); the relaxation's outcome is in
     ``setup_info(state)`` terms printed once."""
-    from pysph_iad.kernels import eta_from_nb
+    from pysph_iad.geometry.kernels import eta_from_nb
     from pysph_iad.scenes.snr import SCENE
     SCENE.check(cfg)
     p = cfg.scene
@@ -487,7 +491,8 @@ def iad_tau(cfg: Config, state: ParticleState) -> dict:
     False where the step's guard used the vector form instead (too few neighbours or an
     ill-conditioned tau; c is then delta_ij / tau^a and says nothing of tau itself)."""
     import dataclasses
-    from pysph_iad.step import Step
+
+    from pysph_iad.timestepping.step import Step
     st = state.copy()
     tensor_cfg = dataclasses.replace(cfg, sph=dataclasses.replace(cfg.sph, scheme="iad0"))
     step = Step.from_config(tensor_cfg)

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
-from pysph_iad.kernels import eta_from_nb
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import eta_from_nb
 from pysph_iad.reference.riemann_exact import RiemannSolution
-from pysph_iad.state import ParticleState
 
 #: the measured region: |x| < WINDOW
 WINDOW = 0.25

@@ -32,12 +32,12 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import ConvexHull, Voronoi
 
-from pysph_iad.config import Config
-from pysph_iad.neighbours import SLACK, Domain, NeighbourSearch
-from pysph_iad.kernels import Kernel, eta_from_nb
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.kernels import Kernel, eta_from_nb
+from pysph_iad.geometry.neighbours import SLACK, Domain, NeighbourSearch
 from pysph_iad.scenes.base import ExactSolution, Picture
-from pysph_iad.setup.lattice import cubic
-from pysph_iad.state import ParticleState
+from pysph_iad.scenes.ics.lattice import cubic
 
 
 def diffusivity(cfg: Config) -> float:

@@ -12,8 +12,13 @@ import math
 import os
 from pathlib import Path
 
-from pysph_iad.scenes.base import (Metric, ModuleScene, lazy_attributes, register_scene,
-                                   self_gravitating_problems)
+from pysph_iad.scenes.base import (
+    Metric,
+    ModuleScene,
+    lazy_attributes,
+    register_scene,
+    self_gravitating_problems,
+)
 from pysph_iad.scenes.wd_merger.params import WdMergerParams
 
 MSUN_CGS = 1.98847e33     # (the value of pysph_iad.reference.lane_emden, without its import)
@@ -70,7 +75,7 @@ def relaxed_star_problem(cfg) -> str:
         return (f"{name} does not exist and cannot be built there: {why}") if why else ""
     if not path.is_file():
         return f"{name} is not a file"
-    import h5py   # (only when a file is named: validation of other namelists stays light)
+    import h5py  # (only when a file is named: validation of other namelists stays light)
     try:
         with h5py.File(path, "r") as f:
             attrs = dict(f["Restart"].attrs)
@@ -107,7 +112,7 @@ class WdMergerScene(ModuleScene):
         """The braking force of eq. 23 (none with braking_k0 = 0)."""
         if cfg.scene.braking_k0 <= 0:
             return []
-        from pysph_iad.terms.external import Braking
+        from pysph_iad.physics.terms.external import Braking
         return [Braking(cfg.scene.braking_k0, braking_period(cfg))]
 
     def cross_check(self, cfg):

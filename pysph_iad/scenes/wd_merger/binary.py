@@ -40,13 +40,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pysph_iad.config import Config
+from pysph_iad.config.schema import Config
+from pysph_iad.core.state import ParticleState
 from pysph_iad.io.diagnostics import conserved, read_diagnostics, read_series
 from pysph_iad.io.snapshot import read_snapshot, write_snapshot
 from pysph_iad.reference.lane_emden import MSUN_CGS
 from pysph_iad.scenes.base import Picture
 from pysph_iad.scenes.wd_merger import braking_period, keplerian_period, star_file
-from pysph_iad.state import ParticleState
 
 RELAXED_NAME = "relaxed_star.hdf5"
 #: the paper's separation at Roche-lobe overflow (17,100 km), in cm
@@ -88,7 +88,7 @@ def relaxed_star(cfg: Config, outdir: Path | None = None, log=print) -> Particle
                           ("StarRadius_cm", cfg.scene.radius), ("Gamma", cfg.eos.gamma)):
             have = got.get(key)
             if have is None or abs(float(have) - want) > 1e-9 * abs(want):
-                from pysph_iad.errors import ConfigError
+                from pysph_iad.core.errors import ConfigError
                 raise ConfigError(str(cfg.path or "<namelist>"), "wd_merger", "relaxed_star",
                                   f"{path} holds a star with {key} = {have!r}, not {want!r}")
         with_ = str(got.get("RelaxedWith", "?"))

@@ -1,0 +1,11 @@
+"""The compiled Fortran extension (``pysph_iad._core``, built by meson-python from ``fortran/``
+through f2py): the one module of the package that imports it. Every other module reaches the
+Fortran routines as ``from pysph_iad.core.extension import _core``."""
+from __future__ import annotations
+
+import importlib
+
+#: the f2py module (its routines are those of fortran/api*.f90)
+_core = importlib.import_module("pysph_iad._core")
+
+__all__ = ["_core"]
