@@ -22,7 +22,7 @@ A scene is one object, an instance of a :class:`Scene` subclass registered under
                                               ``energy_rate`` enters diagnostics' ``e_work``
 ``monitor_columns``, ``monitor(cfg, state)``  the driver, every step: a row of
                                               ``scene_diagnostics.csv`` (only with columns)
-``monitor_reset(cfg, first)``                the driver, when that file opens: ``first``
+``monitor_reset(cfg, first)``                 the driver, when that file opens: ``first``
                                               None for a new run, else (a restart) its first
                                               row (reference values such as Lz0)
 ``measure(cfg, state) -> dict``               ``compare`` (its table's ``metrics``), studies

@@ -25,6 +25,7 @@ its terms in order. A term:
   switch's sources);
 * ``advance(state, dt)``: called by the integrator once the step of length dt is complete,
   for per-particle quantities the term evolves itself (the switch's alpha).
+
 Phantom's ``externalforces`` and SWIFT's ``src/potential/`` are the models.
 """
 from __future__ import annotations

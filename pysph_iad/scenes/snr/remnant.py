@@ -1,5 +1,5 @@
 """A supernova remnant: set-up, shock radii, Rayleigh-Taylor measures, Table 1 (the scene
-object is :data:`pysph_iad.scenes.snr.SCENE`; the analytic model is :mod:`.model`).
+object is :data:`pysph_iad.scenes.snr.SCENE`; the analytic model is :mod:`pysph_iad.scenes.snr.model`).
 
 Set-up (cgs; the box centre c is the explosion centre):
 
