@@ -19,13 +19,30 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from star_entropy import _config  # noqa: E402
+
+
+def _config(nml: str, sets: list[str]):
+    """The namelist with ``group.key=value`` sets, from &sph preset = 'paper' (the schemes as
+    the paper has them; a set of sph.preset wins)."""
+    from pysph_iad.loader import load_config
+    over: dict[str, dict] = {"sph": {"preset": "paper"}}
+    for item in sets:
+        key, _, val = item.partition("=")
+        group, _, name = key.partition(".")
+        try:
+            v: object = int(val)
+        except ValueError:
+            try:
+                v = float(val)
+            except ValueError:
+                v = {".true.": True, "true": True, ".false.": False,
+                     "false": False}.get(val.lower(), val)
+        over.setdefault(group, {})[name] = v
+    return load_config(nml, over)
 
 
 def balance(nml: str, sets: list[str], placement: str | None, cache: Path) -> tuple[list[float], float]:

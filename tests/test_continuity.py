@@ -250,37 +250,6 @@ def test_sedov_iad0_continuity_converges() -> None:
     assert l1[24] < 1.01 * measure(cfg, res.state)["l1_density"], l1
 
 
-def _regularisation_script():
-    import importlib.util
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "scripts" / "continuity_regularisation.py"
-    spec = importlib.util.spec_from_file_location("continuity_regularisation", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_delta_diffusion_of_the_experiment_spares_a_linear_stratification() -> None:
-    """The README's delta-SPH experiment (scripts/continuity_regularisation.py): with
-    Antuono's correction the term vanishes for a linear density (the IAD0 gradient is exact),
-    and it diffuses particle noise (the rate is anticorrelated with the noise)."""
-    script = _regularisation_script()
-    state = lattice_state(3, 12, jitter=0.3, seed=12, nb=60)
-    s = solver(3, "iad0", periodic=False, nb=60, sph=CONT)
-    s.compute(state)
-    state.rho[:] = 1.0 + 0.3 * state.pos[:, 0]
-    state.vel_pred[:] = state.vel
-    state.u_pred[:] = state.u
-    s.compute(state, predicted=True)
-    linear = script.delta_rate(state, s, 0.1)
-    noise = np.random.default_rng(1).uniform(-0.05, 0.05, state.n)
-    state.rho[:] *= 1.0 + noise
-    noisy = script.delta_rate(state, s, 0.1)
-    scale = 0.1 * np.median(state.h * state.cs) * 0.3 / np.median(state.h)
-    assert np.abs(linear).max() < 1e-9 * scale
-    assert np.corrcoef(noisy, noise)[0, 1] < -0.5
-
-
 def _gas_sphere():
     """A jittered lattice ball (radius 0.45, ~1000 particles) in motion, cold enough to be
     bound (G = 1, total mass 1)."""

@@ -1,5 +1,6 @@
 """The pairing instability (issue 13, the paper's section 2.2): the kernel-gradient profile of
-Fig. 2 (scripts/pairing.py fig2 draws it) and the dynamic box measure (scripts/pairing.py box).
+Fig. 2 and the dynamic box measure (docs/notes/2026-12-15-pairing-instability.md: the figure
+and the table).
 pysph_iad/pairing.py computes both with the solver's own operators."""
 from __future__ import annotations
 
@@ -69,7 +70,7 @@ def test_m4_pairs_at_high_neighbour_number_and_sinc5_does_not() -> None:
 
 @pytest.mark.validation
 def test_pairing_table_32() -> None:
-    """The table of scripts/pairing.py box at 32^2, jitter 0.1, t = 6 (~47 sound crossings
+    """The box table (docs: "Where methods fail") at 32^2, jitter 0.1, t = 6 (~47 sound crossings
     of 2h), nb = 120 (measured: M4 0.189 std, 0.051 iad0; sinc 3 0.797, 0.609; sinc 5 0, 0):
     M4 and sinc 3 pair under both schemes, sinc 5 not at all; M4 pairs less under IAD0 (as at
     16^2: 0.141 against 0.258). Not asserted: sinc 3's order of the schemes, which flips at

@@ -184,7 +184,7 @@ def test_memory_check_refuses_a_paper_scale_remnant_beyond_memory(monkeypatch):
     from pysph_iad.errors import PysphError
     cfg = load_config(NML, {"snr": {"ejecta_particles": 257776, "mass_ratio": 4.7}})
     n = edges.particle_number(cfg)
-    # the set-up's with the shipped ambient_gap 0.5 (benchmarks/bench_snr_paper_scale.py)
+    # the set-up's with the shipped ambient_gap 0.5 (docs/notes/2026-12-16-snr-paper-scale.md)
     assert abs(n - 1480126) < 0.002 * 1480126, n
     monkeypatch.setattr(edges, "available_bytes", lambda: 2.0 ** 30)
     with pytest.raises(PysphError, match="1480"):
