@@ -4,6 +4,8 @@
 #   bash scripts/bootstrap.sh sedov        set up, then the default scene (inputs/sedov.nml)
 #   bash scripts/bootstrap.sh validation   set up, then the heavier physics validation
 #   bash scripts/bootstrap.sh bench        set up, then the step benchmark (quick)
+#   bash scripts/bootstrap.sh docs         set up with the docs extra, then build the documentation
+#                                          (docs/_build/html; every warning an error: what CI runs)
 #   bash scripts/bootstrap.sh setup        set up only
 # Set-up: Debian's gfortran through apt-get when it is missing, a virtual environment in
 # .venv, the build tools, and an editable install of the package (meson-python compiles the
@@ -35,7 +37,9 @@ fi
 VPY="$PWD/.venv/bin/python"
 export PATH="$PWD/.venv/bin:$PATH"   # meson-python's editable rebuilds need meson and ninja
 "$VPY" -m pip install -q --disable-pip-version-check "meson-python>=0.15" "meson>=1.1" ninja "numpy>=1.26"
-"$VPY" -m pip install -q --disable-pip-version-check --no-build-isolation -e ".[test]"
+extras="test"
+[ "$action" = docs ] && extras="test,docs"
+"$VPY" -m pip install -q --disable-pip-version-check --no-build-isolation -e ".[$extras]"
 "$VPY" -c "import pysph_iad._core" || { echo "bootstrap: the extension does not import" >&2; exit 1; }
 
 case "$action" in
@@ -44,5 +48,6 @@ case "$action" in
   validation) exec "$VPY" -m pytest -q -m validation "$@" ;;
   sedov) exec "$VPY" -m pysph_iad inputs/sedov.nml "$@" ;;
   bench) exec "$VPY" benchmarks/bench_step.py --quick "$@" ;;
-  *) echo "bootstrap: unknown action '$action' (test, sedov, validation, bench, setup)" >&2; exit 2 ;;
+  docs) exec "$VPY" -m sphinx -W --keep-going -b html docs docs/_build/html "$@" ;;
+  *) echo "bootstrap: unknown action '$action' (test, sedov, validation, bench, docs, setup)" >&2; exit 2 ;;
 esac
