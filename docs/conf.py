@@ -38,6 +38,9 @@ myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 myst_dmath_double_inline = True
 
+# the API pages list their objects in the page, not in every page's navigation (which furo
+# renders on each page: with the objects in it, that was half the build)
+toc_object_entries = False
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"
 autodoc_default_options = {"exclude-members": "__init__, __new__"}

@@ -1,8 +1,9 @@
 """The docs' generated pages, written into docs/_generated/ (git-ignored) before Sphinx reads
 the sources: the namelist reference from the code's own metadata (the output of
-``python -m pysph_iad keys``, so no internal module is imported here), one autodoc page per
-public module of the package (found by walking it, so a module that moves keeps its page),
-and one page per Fortran source file with its header and its routines (labels
+``python -m pysph_iad keys``, so no internal module is imported here), autodoc pages for
+every public module of the package (found by walking it, so a module that moves keeps its
+place; one page per top-level module or subpackage, its submodules on it), and one page per
+Fortran source file with its header and its routines (labels
 ``f90-<routine>``, which the method page links to).
 
     python docs/_ext/generate.py namelist     # print the namelist page's generated part
@@ -49,11 +50,22 @@ def public_modules() -> list[str]:
 
 
 def write_api(out: Path) -> None:
+    """One page per top-level module or subpackage of pysph_iad (its submodules on the same
+    page, in walking order), and one for the package itself."""
     out.mkdir(parents=True)
+    pages: dict[str, list[str]] = {}
     for name in public_modules():
-        title = f"``{name}``"
-        (out / f"{name}.rst").write_text(
-            f"{title}\n{'=' * len(title)}\n\n.. automodule:: {name}\n   :members:\n   :show-inheritance:\n")
+        top = ".".join(name.split(".")[:2])
+        pages.setdefault(top, []).append(name)
+    for top, names in pages.items():
+        title = f"``{top}``"
+        text = [title, "=" * len(title), ""]
+        for k, name in enumerate(names):
+            if k:
+                sub = f"``{name}``"
+                text += [sub, "-" * len(sub), ""]
+            text += [f".. automodule:: {name}", "   :members:", "   :show-inheritance:", ""]
+        (out / f"{top}.rst").write_text("\n".join(text))
 
 
 ROUTINE = re.compile(r"^\s*(?:(?:pure|elemental|recursive|impure|module)\s+)*"
