@@ -13,8 +13,8 @@ Every function takes the caller's arrays and returns new ones, in the caller's p
 ======================================================  ========================================
 
 Each is one call on a :class:`Particles` object, which holds what the particles share: the
-arrays converted once, the :class:`~pysph_iad.neighbours.Domain`, the kernel, the tree and
-exact neighbour lists (:class:`~pysph_iad.neighbours.NeighbourSearch`), h, rho and Omega, and,
+arrays converted once, the :class:`~pysph_iad.geometry.neighbours.Domain`, the kernel, the tree and
+exact neighbour lists (:class:`~pysph_iad.geometry.neighbours.NeighbourSearch`), h, rho and Omega, and,
 computed when first asked for, the IAD coefficients of each gradient scheme. Build one
 when the same particles are queried many times (several fields, both schemes); the module
 functions build a throw-away one per call. Nothing else is kept: no hidden state.

@@ -1,4 +1,4 @@
-"""The static surface balance of a Lane-Emden star (scripts/star_balance.py, README "Continuity
+"""The static surface balance of a Lane-Emden star (``python -m pysph_iad star-balance``, README "Continuity
 density with generalised volumes"): at the model's structure the tensor IAD0's pair form pushes
 the outermost particles out (the paper's section 2.3: the star inflates when relaxed) and
 standard SPH pulls them in (its star is compact). 1000 particles on a stretched lattice, the
@@ -7,14 +7,13 @@ and -0.26). The bounds ask only the sign and a clear margin: what the README's e
 rests on."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
+from pysph_iad.studies.star_balance import balance
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "scripts"))
-from star_balance import balance  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -24,6 +24,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                           "[--quick] [--reuse] [--scenes noh kelvin_helmholtz rayleigh_taylor] --output DIR"),
     "iad-overhead-study": ("pysph_iad.studies.iad_overhead",
                            "[--quick] [--huge] [--sizes N,...] [--threads 1,2] [--theta03-sizes N,...] [--json F]"),
+    "star-balance": ("pysph_iad.studies.star_balance",
+                     "NAMELIST [--placement random|stretched] [--set group.key=value ...] [--cache DIR]"),
     "peer-suite": ("pysph_iad.studies.peers",
                    "--swift-src DIR [--swift BIN] [--problem sod|kh] [--n 64] [--l2 256] [--runs ...] [--json F]"),
     "merger-study": ("pysph_iad.studies.merger",

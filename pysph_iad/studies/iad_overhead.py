@@ -34,6 +34,8 @@ log t_tot against log N (least squares over the sizes run) per (threads, theta, 
 The "cpu" column is process CPU time / (wall x threads): below ~0.9 the threads did not get
 the cores (the machine is shared).
 
+The command::
+
     python -m pysph_iad iad-overhead-study                 # the paper's sizes up to 1.5e6
     python -m pysph_iad iad-overhead-study --quick         # 2e4 and 5e4, 1 thread, theta 0.6
     python -m pysph_iad iad-overhead-study --huge          # also 5e6 (~6 GB, long)
