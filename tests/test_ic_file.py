@@ -354,7 +354,9 @@ def test_a_peers_kh_ic_grows_its_mode(tmp_path: Path) -> None:
     through inputs/peers/kelvin_helmholtz_2d.nml with the default scheme to t = 0.5: the
     particles read as written, and the seeded mode grows over the fit window at a positive rate
     below the sharp layer's linear rate 5.92 (a layer smoothed over the kernel grows slower;
-    measured 2.0 here, 2.7 at L2 = 64, 3.4 at L2 = 128: README "Initial conditions from a file")."""
+    measured 1.50 here over t in [0.1, 0.5], 2.34 at L2 = 64, 3.18 at L2 = 128: docs "Initial
+    conditions from a file"; a viscosity that damps the shear, alpha = 1 everywhere, gives a
+    negative rate in our own KH scene)."""
     from pysph_iad.config.shipped import shipped_file
     from pysph_iad.io.snapshot import read_snapshot
     from pysph_iad.scenes.loader import load_config

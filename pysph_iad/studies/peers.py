@@ -82,7 +82,19 @@ def kh_growth(t: np.ndarray, amp: np.ndarray) -> dict[str, float]:
     from pysph_iad.scenes.mode_growth import fit_rate
     rate, resid = fit_rate(t, amp, *KH_WINDOW)
     return {"rate": rate, "rate_over_linear": rate / kh_linear_rate(), "fit_residual": resid,
-            "amplitude_0": float(amp[0]), "amplitude_end": float(amp[-1]), "time_end": float(t[-1])}
+            "amplitude_0": float(amp[0]), "amplitude_end": float(amp[-1]), "time_end": float(t[-1]),
+            "series_t": [float(x) for x in t], "series_amplitude": [float(x) for x in amp]}
+
+
+def kh_figure(rows: list[dict], l2: int, path: Path) -> Path:
+    """M(t) of every run, the sharp layer's linear rate from M at the window's start, the window."""
+    from pysph_iad.scenes.mode_growth import growth_figure
+    curves = [(f"{r['code']} {r['run']}: rate {r['rate']:.2f}", np.array(r["series_t"]),
+               np.array(r["series_amplitude"])) for r in rows]
+    t0 = np.array(rows[0]["series_t"])
+    a0 = float(np.interp(KH_WINDOW[0], t0, rows[0]["series_amplitude"])) * np.exp(-kh_linear_rate() * KH_WINDOW[0])
+    return growth_figure(curves, [("sharp layer, linear", kh_linear_rate())], a0, KH_WINDOW,
+                         f"SWIFT's KelvinHelmholtz_2D, L2 = {l2} ({rows[0]['n']} particles)", path)
 
 
 def snapshot_series(run_dir: Path, prefix: str, read: Callable[[Path], tuple[float, float]]
@@ -240,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", default=",".join(RUNS))
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--figure", type=Path, default=None, help="kh: M(t) of every run, as PNG")
     ap.add_argument("--reuse", action="store_true", help="measure the finished runs in --work again "
                     "(their IC file kept) instead of running them")
     a = ap.parse_args(argv)
@@ -261,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(swift(problem, a.swift, work, a.threads, a.reuse))
         print(rows[-1], flush=True)
     print("\n" + table(problem, rows, a.n, a.l2))
+    if a.figure and problem.name == "kh":
+        print(f"figure: {kh_figure(rows, a.l2, a.figure)}")
     if a.json:
         a.json.write_text(json.dumps({"problem": problem.name, "n_glass": a.n, "l2": a.l2, "rows": rows},
                                      indent=1) + "\n")
