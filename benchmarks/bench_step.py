@@ -49,7 +49,8 @@ def source_hash() -> str:
     change during the run would mix code versions between configurations."""
     import hashlib
     h = hashlib.sha1()
-    for f in sorted([*(HERE.parent / "fortran").glob("*.f90"), *(HERE.parent / "pysph_iad").glob("*.py")]):
+    for f in sorted([*(HERE.parent / "fortran").rglob("*.f90"), *(HERE.parent / "fortran").rglob("*.inc"),
+                     *(HERE.parent / "pysph_iad").glob("*.py")]):
         h.update(f.name.encode() + f.read_bytes())
     return h.hexdigest()[:12]
 

@@ -1,24 +1,18 @@
-# The physics modules, in dependency order; api.f90, api_gravity.f90 and api_render.f90 are the only files f2py scans.
-fortran_modules = files(
-  'kinds.f90',
-  'kernels.f90',
-  'tree.f90',
-  'neighbours.f90',
-  'eos.f90',
-  'density.f90',
-  'iad.f90',
-  'forces.f90',
-  'forces_ve.f90',
-  'conduction.f90',
-  'gravity.f90',
-  'interpolate.f90',
-  'av_switch.f90',
-  'render.f90',
-  'blocks.f90',
-  'sums.f90',
-)
-# gradient.f90, min_image.f90, filter_pair.f90, ell_pair.f90 and tau_pair.f90 are not compiled alone: the
-# modules that run them once per pair include them, so that they inline (their headers say which)
-api_source = files('api.f90')
-gravity_api_source = files('api_gravity.f90')   # scanned by f2py too
-render_api_source = files('api_render.f90')     # scanned by f2py too
+# The Fortran sources, one folder per concern (meson orders the modules by their `use`s):
+#   core/        kinds, kernels and the kernel table look-up
+#   neighbours/  the k-d tree, the neighbour lists, the minimum image
+#   hydro/       density, IAD, forces and time step, signal velocity, conduction, switch, EOS, ...
+#   gravity/     self-gravity: softening, tree moments, walk, entry points
+#   render/      column-density images
+#   api/         the f2py-scanned interface (the only files f2py reads)
+# The *.inc fragments are not compiled alone: the modules that run them once per pair include
+# them (so that they inline: gfortran inlines only within a source file); their headers say where.
+fortran_modules = []
+subdir('core')
+subdir('neighbours')
+subdir('hydro')
+subdir('gravity')
+subdir('render')
+# where the modules' `include` lines find the fragments
+fortran_includes = include_directories('core', 'neighbours', 'hydro', 'gravity')
+subdir('api')

@@ -25,11 +25,11 @@ module sph_forces
 contains
 
   ! the table look-up and the minimum image, compiled into this module so that they inline
-  include 'kernel_lookup.f90'
-  include 'min_image.f90'
+  include 'kernel_lookup.inc'
+  include 'min_image.inc'
 
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
-  include 'gradient.f90'
+  include 'gradient.inc'
 
   subroutine hydro_forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
                           boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &

@@ -30,13 +30,13 @@ module sph_iad
 contains
 
   ! the table look-up and the minimum image, compiled into this module so that they inline
-  include 'kernel_lookup.f90'
-  include 'min_image.f90'
+  include 'kernel_lookup.inc'
+  include 'min_image.inc'
 
   ! sph_neighbours' filter_pair, compiled into this module so that the IAD0 loop inlines it
-  include 'filter_pair.f90'
+  include 'filter_pair.inc'
   ! one pair's term of the matrix, shared with sph_density's count solve
-  include 'tau_pair.f90'
+  include 'tau_pair.inc'
 
   !> Smallest and largest eigenvalue of a symmetric matrix t = (xx, yy, zz, xy, xz, yz)
   !> (closed form, Smith 1961); in 2D only xx, yy, xy are used.

@@ -22,7 +22,7 @@
 ! integrated from the kernel shape and checked against M4's closed forms), Newtonian beyond
 ! 2 max(h_a, h_b). phi_a = G sum_{b/=a} m_b phi_ab, E_pot = (1/2) sum m_a phi_a.
 ! The conservative correction term (grav_correction) comes from the SPH neighbour lists (its
-! kernel gradients from the STD form of the pair operator of gradient.f90),
+! kernel gradients from the STD form of the pair operator of gradient.inc),
 ! rho and Omega: with it, dE/dt = 0 for E = kinetic + thermal + E_pot while h follows rho.
 ! A fixed softening is the same code with h = eps for all particles (and no correction).
 ! Why adaptive: an energy check, a pressureless cold collapse of a uniform sphere (jittered
@@ -99,8 +99,8 @@ module sph_gravity
 contains
 
   ! the table look-up and the minimum image, compiled into this module so that they inline
-  include 'kernel_lookup.f90'
-  include 'min_image.f90'
+  include 'kernel_lookup.inc'
+  include 'min_image.inc'
 
   !> Positions, masses and h in the walk's particle order (node ranges then index them directly).
   pure subroutine gather_ordered(n, order, pos, mass, h, xs, ms, hs)
@@ -116,7 +116,7 @@ contains
   end subroutine gather_ordered
 
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
-  include 'gradient.f90'
+  include 'gradient.inc'
 
   subroutine work_init(w)
     class(group_work), intent(inout) :: w

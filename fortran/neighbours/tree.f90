@@ -21,7 +21,7 @@ module sph_tree
 contains
 
   ! min_image (public), compiled here and, for inlining, into sph_neighbours as well
-  include 'min_image.f90'
+  include 'min_image.inc'
 
   !> Squared distance from point x to the box [lo, hi] (minimum image on periodic axes).
   pure function box_dist2(x, lo, hi, boxsize, periodic) result(d2)

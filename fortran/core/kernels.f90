@@ -128,6 +128,6 @@ contains
     tab(3:4, ntab) = 0.0_dp
   end subroutine kernel_build_table
 
-  include 'kernel_lookup.f90'
+  include 'kernel_lookup.inc'
 
 end module sph_kernels

@@ -30,13 +30,13 @@ module sph_forces_ve
 contains
 
   ! the table look-up and the minimum image, compiled into this module so that they inline
-  include 'kernel_lookup.f90'
-  include 'min_image.f90'
+  include 'kernel_lookup.inc'
+  include 'min_image.inc'
 
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
-  include 'gradient.f90'
+  include 'gradient.inc'
   ! the continuity density's ell diffusion pair term (sph_ell_pair), shared with sph_density
-  include 'ell_pair.f90'
+  include 'ell_pair.inc'
 
   !> sph_forces' hydro_forces with generalised volumes: the same arguments but for the last
   !> three (X per particle, the Atwood bounds of the pair weights); the viscosity term with

@@ -27,7 +27,7 @@ module sph_neighbours
 
 contains
 
-  include 'min_image.f90'
+  include 'min_image.inc'
 
   !> Squared gap between boxes [lo1,hi1] and [lo2,hi2], nearest periodic images (the centres'
   !> minimum image gives the gap on a circle as long as each box is shorter than L).
@@ -231,7 +231,7 @@ contains
   end subroutine build_lists
 
   ! filter_pair (public): one pair's step of the filter, included in sph_iad too (inlining)
-  include 'filter_pair.f90'
+  include 'filter_pair.inc'
 
   !> Compact a's candidate segment nlist(off+1 : off+cnt) in place to the exact symmetric
   !> neighbours r < 2 max(h_a, h_b) for the current h; cnt becomes their number.

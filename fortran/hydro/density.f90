@@ -32,15 +32,15 @@ module sph_density
 contains
 
   ! the table look-up and the minimum image, compiled into this module so that they inline
-  include 'kernel_lookup.f90'
-  include 'min_image.f90'
+  include 'kernel_lookup.inc'
+  include 'min_image.inc'
 
   ! the pair geometry (sph_gradient's pair_geometry), compiled into this module
-  include 'gradient.f90'
+  include 'gradient.inc'
   ! the ell diffusion's pair term (sph_ell_pair), shared with sph_forces_ve
-  include 'ell_pair.f90'
+  include 'ell_pair.inc'
   ! one pair's term of the IAD0 matrix (sph_iad's, for the integrated density's solve)
-  include 'tau_pair.f90'
+  include 'tau_pair.inc'
 
   !> rho_sum(hh) and its h-derivative over the gathered candidates (d2 holds their distances,
   !> not squared: the square root is taken once per gather); cnt = number within 2 hh.

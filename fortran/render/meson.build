@@ -1,0 +1,1 @@
+fortran_modules += files('render.f90')
