@@ -368,8 +368,9 @@ subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, n
                   periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, alphas, beta_scaled, radial, &
                   vmode, xv, amin, amax, vsig, nact, act, drhodt, kappa, rho_sum, qd, rate, &
                   filter_lists)
+  ! The one pair loop of sph_forces for every scheme and both volume elements.
   ! filter_lists /= 0: the active particles' lists are supersets, shrunk in place to the exact
-  ! ones (in the pair loop with vmode = 1, sph_forces_ve's; before it otherwise).
+  ! ones in the pair loop.
   ! vsig: the largest pair signal velocity per particle; act(1:nact): the particles evaluated
   ! (the others keep their rates: block steps); drhodt: drho/dt of each (block-step prediction).
   ! alphas: per-particle factor of alpha (the &viscosity switch's alpha with alpha = 1, or
@@ -378,44 +379,30 @@ subroutine forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, n
   ! vmode = 0: standard volumes (xv, amin, amax unused); 1: generalised volume elements with
   ! the estimator X = xv per particle, rho the generalised density m k/X, Omega from k, and the
   ! pressure-term pair weights blended by the Atwood number between amin and amax
-  ! (sph_forces_ve). kappa > 0 (vmode = 1 only): the continuity density's ell diffusion in
+  ! (sph_forces). kappa > 0 (vmode = 1 in the callers): the continuity density's ell diffusion in
   ! the same pass, rate = its d ln rho/dt from ell = ln(rho/rho_sum) and qd = P/rho (the
   ! separate continuity_diffusion's, pair for pair); kappa = 0: rho_sum, qd, rate unused.
   use sph_forces, only: hydro_forces
-  use sph_forces_ve, only: hydro_forces_ve
-  use sph_neighbours, only: list_filter
   implicit none
   integer, intent(in) :: n, ndim, nl, ntab, scheme, periodic(3), beta_scaled, radial, vmode, nact
   integer, intent(in) :: act(nact), filter_lists
   integer(8), intent(in) :: noff(n + 1)
   integer, intent(inout) :: nnb(n), nlist(nl)
-  integer :: ia
   real(8), intent(in) :: pos(3, n), vel(3, n), mass(n), rho(n), h(n), omega(n), pres(n), cs(n)
   real(8), intent(in) :: cij(6, n), boxsize(3), tab(4, ntab), alpha, beta
   real(8), intent(inout) :: acc(3, n), dudt(n), mumax(n), vsig(n), drhodt(n)
   real(8), intent(in) :: alphas(n)
   real(8), intent(in) :: xv(n), amin, amax, kappa, rho_sum(n), qd(n)
   real(8), intent(inout) :: rate(n)
-  if (vmode == 1) then
-    call hydro_forces_ve(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
-                         boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
-                         alphas, beta_scaled, radial, xv, amin, amax, vsig, nact, act, drhodt, &
-                         kappa, rho_sum, qd, rate, filter_lists)
-  else
-    if (filter_lists /= 0) then
-      do ia = 1, nact
-        call list_filter(act(ia), n, pos, h, boxsize, periodic, noff(act(ia)), nnb(act(ia)), nlist)
-      end do
-    end if
-    call hydro_forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
-                      boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
-                      alphas, beta_scaled, radial, vsig, nact, act, drhodt)
-  end if
+  call hydro_forces(n, ndim, pos, vel, mass, rho, h, omega, pres, cs, cij, noff, nnb, nlist, nl, &
+                    boxsize, periodic, ntab, tab, scheme, alpha, beta, acc, dudt, mumax, &
+                    alphas, beta_scaled, radial, vmode, xv, amin, amax, vsig, nact, act, drhodt, &
+                    kappa, rho_sum, qd, rate, filter_lists)
 end subroutine forces
 
 subroutine timestep(n, h, cs, mumax, acc, u, dudt, alpha, beta, c_cour, c_force, c_energy, &
                     dt_part, dt_min, which, imin, alphas, beta_scaled)
-  use sph_forces, only: timestep_criteria
+  use sph_timestep, only: timestep_criteria
   implicit none
   integer, intent(in) :: n, beta_scaled
   real(8), intent(in) :: h(n), cs(n), mumax(n), acc(3, n), u(n), dudt(n)
@@ -430,7 +417,7 @@ end subroutine timestep
 
 subroutine timestep_signal(n, h, vsig, acc, u, dudt, alpha, c_cour, c_force, c_energy, &
                            dt_part, dt_min, which, imin, nact, act)
-  use sph_forces, only: timestep_signal_ => timestep_signal
+  use sph_timestep, only: timestep_signal_ => timestep_signal
   implicit none
   integer, intent(in) :: n, nact, act(nact)
   real(8), intent(in) :: h(n), vsig(n), acc(3, n), u(n), dudt(n)

@@ -1,6 +1,6 @@
 ! kernel_lookup: the kernel table's look-up, once per pair in every pair loop. Not compiled
 ! alone: `include`d in the contains part of sph_kernels (which exports it) and of every module
-! with a pair loop (sph_forces, sph_forces_ve, sph_density, sph_iad, sph_conduction,
+! with a pair loop (sph_forces, sph_density, sph_iad, sph_conduction,
 ! sph_gravity, sph_interpolate, sph_av_switch), so that it inlines there: gfortran inlines only
 ! within a source file, and as a call from another module it took 34% of a 32^3 force pass
 ! (perf). The host must use dp (sph_kinds).

@@ -11,7 +11,8 @@
 !   xi = max(-div v, 0)^2 / (max(-div v, 0)^2 + |curl v|^2),
 ! A = xi max(-d(div v)/dt, 0) and the local alpha (their eq. 14 with their h = 2 h)
 !   alpha_loc = alpha_max (2h)^2 A / (v_sig^2 + (2h)^2 A),
-! v_sig,a = max over a and its list of (c_a + c_b)/2 - min(0, v_ab . r_ab / r_ab), and the
+! v_sig,a = max over a and its list of (c_a + c_b)/2 - min(0, v_ab . r_ab / r_ab) (sph_signal's
+! pair signal velocity with Cullen & Dehnen's c_ab and coefficient: signal.inc), and the
 ! decay rate 1/tau = decay v_sig / h. The caller evolves alpha with them (pysph_iad/terms/hydro.py).
 ! The acceleration is the total one of the evaluation, so the pass runs after every term.
 ! Gather-only over each particle's own list (pairs with r >= 2 h_a carry no gradient weight
@@ -31,6 +32,8 @@ contains
 
   ! the pair geometry and gradient operator (sph_gradient), compiled into this module
   include 'gradient.inc'
+  ! the pair signal velocity (sph_signal), compiled into this module
+  include 'signal.inc'
 
   subroutine av_switch_sources(n, ndim, pos, vel, acc, mass, rho, h, cs, cij, noff, nnb, nlist, nl, &
                                boxsize, periodic, ntab, tab, scheme, alpha_max, decay, divv, &
@@ -65,10 +68,11 @@ contains
         b = nlist(k)
         call pair_geometry(pos(:, a), pos(:, b), boxsize, periodic, dx, r2, r)
         dv = vel(:, b) - vel(:, a)
-        ! the signal speed of the pair (r_ab = dx = x_a - x_b, v_ab = -dv)
+        ! the signal speed of the pair (r_ab = dx = x_a - x_b, v_ab = -dv): sph_signal's with
+        ! Cullen & Dehnen's mean sound speed and coefficient 1
         vr = 0.0_dp
         if (r > 0.0_dp) vr = -(dv(1)*dx(1) + dv(2)*dx(2) + dv(3)*dx(3))/r
-        vsig = max(vsig, 0.5_dp*(cs(a) + cs(b)) - min(0.0_dp, vr))
+        vsig = max(vsig, signal_velocity(0.5_dp*(cs(a) + cs(b)), vr, 1.0_dp))
         if (r2 >= twoh2) cycle
         call pair_gradients(std, dx, r, hainv, hanorm, ca, hainv, hanorm, ca, ntab, tab, ga, gb)
         vol = mass(b)/rho(b)

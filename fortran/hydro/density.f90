@@ -37,7 +37,7 @@ contains
 
   ! the pair geometry (sph_gradient's pair_geometry), compiled into this module
   include 'gradient.inc'
-  ! the ell diffusion's pair term (sph_ell_pair), shared with sph_forces_ve
+  ! the ell diffusion's pair term (sph_ell_pair), shared with sph_forces
   include 'ell_pair.inc'
   ! one pair's term of the IAD0 matrix (sph_iad's, for the integrated density's solve)
   include 'tau_pair.inc'

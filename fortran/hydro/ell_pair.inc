@@ -9,7 +9,7 @@
 ! the 8 of the sum's prefactor.
 !
 ! Not a module of its own: `include`d in the contains part of sph_density (the separate pass,
-! continuity_diffusion) and sph_forces_ve (the same sum inside the force pass), so that both
+! continuity_diffusion) and sph_forces (the same sum inside the force pass), so that both
 ! sum the one expression, inlined in their loops, and agree bit for bit (tested). The host
 ! must use dp (sph_kinds) and kernel_lookup (sph_kernels). meson does not compile this file
 ! by itself (fortran/meson.build).

@@ -20,7 +20,7 @@
 ! pair_geometry is the shared preamble: r_ab by the minimum image on periodic axes, r^2, r.
 !
 ! This file is not a module of its own: it is `include`d in the contains part of every module
-! with a pair loop (sph_forces, sph_forces_ve, sph_conduction, sph_gravity, sph_interpolate,
+! with a pair loop (sph_forces, sph_conduction, the gravity modules, sph_interpolate,
 ! sph_av_switch, sph_density), so that the
 ! operator is compiled into the loop that calls it and inlined there. gfortran inlines only
 ! within a source file, and the hot loops cannot afford a call per pair (measured: a separate
@@ -73,7 +73,7 @@
   end subroutine pair_gradients
 
   !> pair_gradients, also returning the pair's kernel values wan = W(r, h_a), wbn = W(r, h_b)
-  !> (the callers that need them too, sph_forces_ve's ell diffusion, save two table lookups
+  !> (the callers that need them too, sph_forces' ell diffusion, save two table lookups
   !> per pair).
   pure subroutine pair_gradients_w(std, dx, r, hainv, hanorm, ca, hbinv, hbnorm, cb, ntab, tab, &
                                    ga, gb, wan, wbn)

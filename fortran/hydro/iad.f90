@@ -19,7 +19,7 @@
 ! 2 h_a have W_ab(h_a) = 0. iad_from_tau inverts a tau summed elsewhere: the integrated
 ! density's, whose volumes are known before the h solve, so the count solve sums it over
 ! the candidates it holds at the solved h (sph_density's density_h, use_w2 = 2) and the list
-! filter moves to the force pass (sph_forces_ve, filter_lists): no IAD pass over the lists.
+! filter moves to the force pass (sph_forces, filter_lists): no IAD pass over the lists.
 module sph_iad
   !$ use omp_lib
   use sph_kinds, only: dp, pi, SCHEME_STD, SCHEME_IAD0_VECTOR, SCHEME_HYBRID

@@ -16,7 +16,7 @@
 ! filter_all runs it over all particles as a pass of its own; when the caller asks for it,
 ! sph_iad's IAD0 loop calls filter_pair on each pair it visits (with the r^2 it needs anyway),
 ! which saves that pass; where the IAD0 matrix is summed in the h solve (the integrated
-! density), sph_forces_ve's pair loop does the same.
+! density), sph_forces' pair loop does the same.
 module sph_neighbours
   use sph_kinds, only: dp
   implicit none
