@@ -1,4 +1,4 @@
-! The f2py boundary of self-gravity (module sph_gravity), scanned by f2py with api.f90.
+! The f2py boundary of self-gravity (fortran/gravity: sph_gravity, sph_grav_softening), scanned by f2py with api.f90.
 !
 ! Same rules as api.f90: plain subroutines with explicit-shape arrays, literal kinds, every
 ! output array intent(inout) and owned by Python, nothing kept between calls. The octree is
@@ -8,7 +8,7 @@
 
 subroutine gravity_table(kind, nidx, ngtab, gtab)
   ! The softened-gravity table of a kernel (3D): M(v)/v^3, psi(v), P(v) and increments.
-  use sph_gravity, only: grav_build_table
+  use sph_grav_softening, only: grav_build_table
   implicit none
   integer, intent(in) :: kind, ngtab
   real(8), intent(in) :: nidx
@@ -18,7 +18,7 @@ end subroutine gravity_table
 
 subroutine gravity_interp(m, v, ngtab, gtab, fa, pot, dpdh)
   ! The table interpolated at m points v = r/h (h = 1): phi'/r, phi and dphi/dh.
-  use sph_gravity, only: grav_lookup
+  use sph_grav_softening, only: grav_lookup
   implicit none
   integer, intent(in) :: m, ngtab
   real(8), intent(in) :: v(m), gtab(6, ngtab)
@@ -88,7 +88,7 @@ subroutine gravity_correction(n, pos, mass, h, rho, omega, noff, nnb, nl, nlist,
   ! where amask(a) /= 0 and zeta where zmask(a) /= 0 (the others left as they are; every
   ! neighbour of an amask particle needs zmask and a fresh list: block time steps pass the
   ! active particles and the active particles with their halo).
-  use sph_gravity, only: grav_correction
+  use sph_grav_softening, only: grav_correction
   implicit none
   integer, intent(in) :: n, nl, ntab, ngtab, zmask(n), amask(n)
   real(8), intent(in) :: pos(3, n), mass(n), h(n), rho(n), omega(n), tab(4, ntab), gtab(6, ngtab), gconst
