@@ -1,5 +1,5 @@
 """The continuity density's ell diffusion summed inside the force pass against the force pass
-and the separate diffusion pass (``fortran/density.f90`` continuity_diffusion), on the same
+and the separate diffusion pass (``fortran/hydro/density.f90`` continuity_diffusion), on the same
 state in one process, alternating: the times, their ratio, and that the rates are equal bit
 for bit.
 

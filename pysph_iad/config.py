@@ -424,7 +424,7 @@ class ConductionConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class GravityConfig:
-    """Self-gravity by a Barnes-Hut octree (fortran/gravity.f90), off unless a scene asks."""
+    """Self-gravity by a Barnes-Hut octree (fortran/gravity/), off unless a scene asks."""
     enabled: bool = param(False, doc="Whether the particles attract each other (open boxes only: "
                           "there are no periodic images of gravity).")
     gconst: float = param(6.674e-8, doc="Gravitational constant G.", units="cm^3 g^-1 s^-2", min=0,
@@ -441,7 +441,7 @@ class GravityConfig:
                       doc="Which tree the gravity walk uses: 'octree' (built for gravity each "
                       "step) or 'shared' (the step's neighbour k-d tree, no second build; more "
                       "accurate at equal theta, faster on the 2e4 polytrope, ~10% slower on a "
-                      "Plummer sphere at theta = 0.7: see fortran/gravity.f90's header).")
+                      "Plummer sphere at theta = 0.7: see fortran/gravity/NOTES.md).")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,4 +1,4 @@
-"""The equation of state the step calls for all particles at once (``fortran/eos.f90``)."""
+"""The equation of state the step calls for all particles at once (``fortran/hydro/eos.f90``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,6 +1,6 @@
 """Self-gravity: Barnes-Hut octree (monopole + quadrupole) with kernel-consistent softening.
 
-The work runs in Fortran (``fortran/gravity.f90``, its header documents the method and the
+The work runs in Fortran (``fortran/gravity/``, its headers document the method and the
 choice of softening). This module owns the arrays: positions are C-ordered ``(N, 3)`` and
 are passed transposed, as everywhere on the f2py boundary, so nothing is copied. The octree is
 built afresh inside each call, for the particles in whatever order they come, so there is

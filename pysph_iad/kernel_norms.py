@@ -1,7 +1,7 @@
 """The kernels' central values and the neighbour numbers their h solve needs, in plain Python
 (the namelist's checks run before the compiled extension is loaded).
 
-The h solve (fortran/density.f90) finds h_a with rho_a h_a^d = m_a eta^d, rho_a = sum_b m_b
+The h solve (fortran/hydro/density.f90) finds h_a with rho_a h_a^d = m_a eta^d, rho_a = sum_b m_b
 W_tab(r_ab/h_a)/h_a^d. Multiplied by h^d it reads
 
     F(h) = sum_b m_b W_tab(r_ab/h) - m_a eta^d = 0,

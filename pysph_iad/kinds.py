@@ -1,5 +1,5 @@
 """The named kinds the namelist offers and the Fortran side numbers: gradient schemes, equations
-of state, kernels. Declared once, in ``fortran/kinds.f90``; the name -> id tables here are read
+of state, kernels. Declared once, in ``fortran/core/kinds.f90``; the name -> id tables here are read
 from the compiled module (``_core.named_constants``), and a test proves they agree with the
 namelist's choices."""
 from __future__ import annotations

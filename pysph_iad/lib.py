@@ -22,8 +22,8 @@ functions build a throw-away one per call. Nothing else is kept: no hidden state
 It is the solver's own layer, not a second path to the Fortran: the tree, lists and h/rho
 solve are ``NeighbourSearch``'s, the IAD coefficients ``Step.iad``'s, the hydro forces the
 ``Hydro`` term's pair loop and the EOS's, gravity ``Gravity``'s; only the gradient of an
-arbitrary field has a routine of its own (``fortran/interpolate.f90``), built on the same
-pair-gradient operator (``fortran/gradient.f90``) as the forces.
+arbitrary field has a routine of its own (``fortran/hydro/interpolate.f90``), built on the same
+pair-gradient operator (``fortran/hydro/gradient.inc``) as the forces.
 
 Conventions:
 
@@ -401,7 +401,7 @@ class Particles:
         return cij, self._out(fallback)
 
     def gradient(self, field: Any, scheme: str = "iad0") -> np.ndarray:
-        """The SPH gradient of a field (``fortran/interpolate.f90``; the paper's eqs. 5-7, 15):
+        """The SPH gradient of a field (``fortran/hydro/interpolate.f90``; eqs. 5-7, 15):
 
             (d f_k / d x_i)_a = sum_b (m_b / rho_b) (f_k,b - f_k,a) G_i(a, b)
 

@@ -1,9 +1,9 @@
 """The domain, the tree and the neighbour lists of one particle set, reused between steps.
 
-One tree per step (``fortran/tree.f90``): built over the positions, it gives the order the
-particles are kept in (so that the particles of a node are contiguous: the caller applies it
-with ``state.permute``), serves the density solve and the neighbour lists, and (through
-``nodes``) the gravity walk. Lists are padded CSR: particle a owns
+One tree per step (``fortran/neighbours/tree.f90``): built over the positions, it gives the
+order the particles are kept in (so that the particles of a node are contiguous: the caller
+applies it with ``state.permute``), serves the density solve and the neighbour lists, and
+(through ``nodes``) the gravity walk. Lists are padded CSR: particle a owns
 ``nlist[noff[a]:noff[a+1]]`` and fills ``nnb[a]`` of it (1-based indices, as the Fortran
 reads them).
 

@@ -5,7 +5,7 @@ IAD0, and a dynamic measure of pairing in a uniform periodic box.
 * :func:`gradient_profile`: for the particle at the centre of a periodic 2D square lattice
   (optionally perturbed by up to ``perturb`` spacings), each neighbour's pair gradient
   G_ab, from the solver's own gradient operator on user arrays (:mod:`pysph_iad.lib`,
-  ``fortran/interpolate.f90``): the gradient of the field that is 1 on neighbour b and 0
+  ``fortran/hydro/interpolate.f90``): the gradient of the field that is 1 on neighbour b and 0
   elsewhere is (m_b/rho_b) G_ab, so G_ab = grad(delta_b) rho_b/m_b -- grad W_ab for ``std``,
   c_a (x_b - x_a) W_ab for ``iad0``. Returned as r/h and |G| h^(d+1) (h = h_a), with the
   analytic |dW/dr| h^(d+1) of the kernel (the paper's STD curve). Within the radius r0 where

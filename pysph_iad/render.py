@@ -8,7 +8,7 @@ F(q) = int W(sqrt(q^2 + z^2)) dz the column kernel (tabulated once per kernel,
 :func:`column_table`): of the density, the column density. Both use the run's own kernel
 (``&sph kernel``, ``kernel_index``); periodic axes wrap (images in the plane, the minimum
 image to the slice plane). In 2D the slice is the 2D interpolation and there is no
-projection. The sums run in Fortran (``fortran/render.f90``: OpenMP over pixel rows, each
+projection. The sums run in Fortran (``fortran/render/render.f90``: OpenMP over pixel rows, each
 summing its own particles in a fixed order, so a picture does not depend on the thread
 count).
 """

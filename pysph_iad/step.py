@@ -62,7 +62,7 @@ class VolumeElements:
     Figueira 2017, SPHYNX; Hopkins 2013): V_a = X_a/k_a with k_a = sum_b X_b W_ab(h_a), h_a =
     eta V_a^(1/d), rho_a = m_a/V_a, Omega_a = 1 - (dh_a/dk_a) sum_b X_b dW_ab/dh_a, used in the
     density, the IAD tensor (its volumes m_b/rho_b are then V_b) and the momentum and energy
-    equations (``fortran/forces.f90``). The estimator X is the mass (X = m: standard SPH) or
+    equations (``fortran/hydro/forces.f90``). The estimator X is the mass (X = m: standard SPH) or
     the power p of the previous evaluation's volume, X = (m/rho)^p (the state's ``volume``
     field, kept across steps and restarted). With no previous volume (a new state) a standard
     density pass gives it first: X = (m/rho_std)^p is then the same estimator the later
@@ -343,7 +343,7 @@ class Step:
         """Whether the integrator's evaluations sum the IAD0 matrix in the h solve instead of a
         pass of its own over the lists: the integrated density with generalised volumes and h
         from the count (its volumes X_b are known before the solve, and the solve holds each
-        particle's candidates at the solved h: ``fortran/density.f90`` use_w2 = 2, the same
+        particle's candidates at the solved h: ``fortran/hydro/density.f90`` use_w2 = 2, the same
         sums as the IAD pass's), a tensor scheme, no solved halo (the force pass, which then
         shrinks the superset lists, visits the active particles only) and a first term whose
         pair loop can shrink them (the hydro term). Measured on the 32^3 Sedov: the IAD pass

@@ -1,5 +1,5 @@
 """The continuity density's diffusion of ell = ln(rho/rho_sum) (``&sph continuity_diffusion =
-kappa``, ``fortran/density.f90`` continuity_diffusion): d ln rho_a/dt gains (1/q_a) sum_b
+kappa``, ``fortran/hydro/density.f90`` continuity_diffusion): d ln rho_a/dt gains (1/q_a) sum_b
 m_b q_ab Wbar/rhobar (kappa c_ab/hbar) (ell_b - ell_a) with q = P/rho (q_ab and c_ab the
 pair's harmonic means), and du/dt q_a times it.
 
@@ -60,7 +60,7 @@ def test_diffusion_conserves_and_keeps_the_adiabat(case) -> None:
 @pytest.mark.parametrize("preset", ["paper", "continuity_ve"])
 def test_the_force_pass_sums_the_diffusion_of_the_separate_routine(preset) -> None:
     """The hydro term sums the ell diffusion inside the force pass (0.83x the time of the two
-    passes, Sedov 32^3); ``fortran/density.f90`` continuity_diffusion is the same sum alone:
+    passes, Sedov 32^3); ``fortran/hydro/density.f90`` continuity_diffusion is the same sum alone:
     the two rates agree to rounding, with standard and with generalised volumes (the default
     preset's, X-weighted IAD tensor), and the forces are those of the pass without it, bit
     for bit. (Bit for bit the rates were equal too until the force pass took the pair's

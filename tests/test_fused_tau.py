@@ -1,7 +1,7 @@
 """The IAD0 matrix summed in the h solve (``Step.fused_tau``): with the integrated density,
 generalised volumes and h from the neighbour count (the default preset), the count solve
 already holds each particle's candidates at its solved h and the volumes X_b, so it sums tau
-there (fortran/density.f90, use_w2 = 2), the IAD pass only inverts it (iad_from_tau) and the
+there (fortran/hydro/density.f90, use_w2 = 2), the IAD pass only inverts it (iad_from_tau) and the
 hydro term's pair loop shrinks the superset lists to the exact ones. These tests hold it to
 the separate IAD pass it replaces: the same coefficients and rates to round-off, the same
 exact lists, the same block-step run."""

@@ -1,4 +1,4 @@
-"""Self-gravity (fortran/gravity.f90 via pysph_iad.gravity): the octree against direct
+"""Self-gravity (fortran/gravity/ via pysph_iad.gravity): the octree against direct
 summation, the potential energy of a uniform sphere, momentum, the softened pair law, thread
 and input-order independence, and the energy check that chose adaptive softening with its
 correction term. Run with -s to see the measured error tables."""

@@ -1,6 +1,6 @@
 """A singular IAD0 matrix (issue 13): particles on a plane and a particle alone, as in a
 merger's diluted halo. The test-only unguarded inversion (``lib.Particles(iad_guard=False)``,
-``Step.iad_guard``; no namelist key) shows what the guard of ``fortran/iad.f90`` prevents
+``Step.iad_guard``; no namelist key) shows what the guard of ``fortran/hydro/iad.f90`` prevents
 (Inf/NaN coefficients, NaN gradients and forces); the guarded scheme falls back to the
 vector form there and carries on; and the fall-back's cost on a linear field is measured
 against the exact IAD0 gradient of the normal particles."""

@@ -1,5 +1,5 @@
 """Names kept once: the scheme, EOS and kernel kinds the namelist offers are the ones the
-Fortran numbers (fortran/kinds.f90, read through _core.named_constants), id for id."""
+Fortran numbers (fortran/core/kinds.f90, read through _core.named_constants), id for id."""
 from __future__ import annotations
 
 import dataclasses

@@ -1,5 +1,5 @@
 """Thermal conduction (the paper's eq. 24 for STD, eq. 25 for the IAD schemes;
-``fortran/conduction.f90``) and its diffusion time-step limit dt = C rho c_v h^2 / kappa.
+``fortran/hydro/conduction.f90``) and its diffusion time-step limit dt = C rho c_v h^2 / kappa.
 
 T = u / c_v with the predicted u (the integrator's value at the time of the evaluation);
 kappa and c_v are per particle in the Fortran, uniform here (a temperature-dependent kappa

@@ -1,5 +1,6 @@
 """Pressure and artificial viscosity (the paper's eqs. 8-9 and 12-13) with the run's gradient
-scheme, and the signal-speed, force and energy time-step criteria (``fortran/forces.f90``).
+scheme, and the signal-speed, force and energy time-step criteria
+(``fortran/hydro/forces.f90``, ``fortran/hydro/timestep.f90``).
 
 The pair loop assigns the accelerations and du/dt whole (``sets_rates``): this term comes
 first, and the others add to what it wrote. It reads the predicted velocities
@@ -9,7 +10,7 @@ term has added its own.
 
 With ``&viscosity switch = 'cullen_dehnen'`` every particle carries its own alpha (the state's
 ``alpha``, evolved): the pairs use the mean of their two, and, after every term has added its
-acceleration (``finish``), ``fortran/av_switch.f90`` computes the switch's sources from the
+acceleration (``finish``), ``fortran/hydro/av_switch.f90`` computes the switch's sources from the
 evaluation's velocities and total accelerations (div v, d(div v)/dt = div a - (grad v):(grad
 v)^T, the shear limiter, alpha_loc and the decay rate). The integrator then evolves alpha over
 the step it has just taken (``advance``): alpha jumps to alpha_loc where that is larger, and
@@ -162,7 +163,7 @@ class Hydro(Term):
     def _add_diffusion(self, state: ParticleState, geo: Geometry, q: np.ndarray,
                        rate: np.ndarray, drhodt: np.ndarray) -> None:
         """Continuity density: drho/dt += rho rate and du/dt += (P/rho) rate, rate the
-        diffusion of ell = ln(rho/rho_sum) that the force pass summed (``fortran/density.f90``
+        diffusion of ell = ln(rho/rho_sum) that the force pass summed (``fortran/hydro/density.f90``
         continuity_diffusion is the same sum alone: sum m (P/rho) rate = 0, so the energy and
         every particle's entropy are kept)."""
         a = geo.active(state.n) - 1
