@@ -22,8 +22,8 @@ functions build a throw-away one per call. Nothing else is kept: no hidden state
 It is the solver's own layer, not a second path to the Fortran: the tree, lists and h/rho
 solve are ``NeighbourSearch``'s, the IAD coefficients ``Step.iad``'s, the hydro forces the
 ``Hydro`` term's pair loop and the EOS's, gravity ``Gravity``'s; only the gradient of an
-arbitrary field has a routine of its own (``fortran/interpolate.f90``), built on the same
-pair-gradient operator (``fortran/gradient.f90``) as the forces.
+arbitrary field has a routine of its own (``fortran/hydro/interpolate.f90``), built on the same
+pair-gradient operator (``fortran/hydro/gradient.inc``) as the forces.
 
 Conventions:
 

@@ -358,7 +358,7 @@ class Particles:
         return cij, self._out(fallback)
 
     def gradient(self, field: Any, scheme: str = "iad0") -> np.ndarray:
-        """The SPH gradient of a field (``fortran/interpolate.f90``; the paper's eqs. 5-7, 15):
+        """The SPH gradient of a field (``fortran/hydro/interpolate.f90``; the paper's eqs. 5-7, 15):
 
             (d f_k / d x_i)_a = sum_b (m_b / rho_b) (f_k,b - f_k,a) G_i(a, b)
 

@@ -19,7 +19,7 @@
 ! 2 h_a have W_ab(h_a) = 0. iad_from_tau inverts a tau summed elsewhere: the integrated
 ! density's, whose volumes are known before the h solve, so the count solve sums it over
 ! the candidates it holds at the solved h (sph_density's density_h, use_w2 = 2) and the list
-! filter moves to the force pass (sph_forces_ve, filter_lists): no IAD pass over the lists.
+! filter moves to the force pass (sph_forces, filter_lists): no IAD pass over the lists.
 module sph_iad
   !$ use omp_lib
   use sph_kinds, only: dp, pi, SCHEME_STD, SCHEME_IAD0_VECTOR, SCHEME_HYBRID
@@ -30,13 +30,13 @@ module sph_iad
 contains
 
   ! the table look-up and the minimum image, compiled into this module so that they inline
-  include 'kernel_lookup.f90'
-  include 'min_image.f90'
+  include 'kernel_lookup.inc'
+  include 'min_image.inc'
 
   ! sph_neighbours' filter_pair, compiled into this module so that the IAD0 loop inlines it
-  include 'filter_pair.f90'
+  include 'filter_pair.inc'
   ! one pair's term of the matrix, shared with sph_density's count solve
-  include 'tau_pair.f90'
+  include 'tau_pair.inc'
 
   !> Smallest and largest eigenvalue of a symmetric matrix t = (xx, yy, zz, xy, xz, yz)
   !> (closed form, Smith 1961); in 2D only xx, yy, xy are used.

@@ -16,7 +16,7 @@
 ! filter_all runs it over all particles as a pass of its own; when the caller asks for it,
 ! sph_iad's IAD0 loop calls filter_pair on each pair it visits (with the r^2 it needs anyway),
 ! which saves that pass; where the IAD0 matrix is summed in the h solve (the integrated
-! density), sph_forces_ve's pair loop does the same.
+! density), sph_forces' pair loop does the same.
 module sph_neighbours
   use sph_kinds, only: dp
   implicit none
@@ -27,7 +27,7 @@ module sph_neighbours
 
 contains
 
-  include 'min_image.f90'
+  include 'min_image.inc'
 
   !> Squared gap between boxes [lo1,hi1] and [lo2,hi2], nearest periodic images (the centres'
   !> minimum image gives the gap on a circle as long as each box is shorter than L).
@@ -231,7 +231,7 @@ contains
   end subroutine build_lists
 
   ! filter_pair (public): one pair's step of the filter, included in sph_iad too (inlining)
-  include 'filter_pair.f90'
+  include 'filter_pair.inc'
 
   !> Compact a's candidate segment nlist(off+1 : off+cnt) in place to the exact symmetric
   !> neighbours r < 2 max(h_a, h_b) for the current h; cnt becomes their number.
