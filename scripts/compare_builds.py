@@ -52,7 +52,9 @@ def shrink(text: str, subs: dict[str, str | None]) -> str:
 
 def knows_preset(checkout: Path) -> bool:
     """Whether the checkout has &sph preset (before it, every scheme ran the paper's forms)."""
-    return "PRESETS" in (checkout / "pysph_iad" / "config.py").read_text()
+    schema = next(p for p in (checkout / "pysph_iad" / "config" / "schema.py",    # the layered package
+                              checkout / "pysph_iad" / "config.py") if p.is_file())
+    return "PRESETS" in schema.read_text()
 
 
 def without_preset(text: str) -> str:
@@ -105,15 +107,19 @@ def main() -> int:
                                  f"{float(np.abs(x.astype(float) - y).max()) / scale:.2e}")
             same_t = (m0.time, m0.step, m0.dt) == (m1.time, m1.step, m1.dt)
             ndata = len(s0.field_names)
-            # the bounds on h, Omega and the IAD tensor must not act in a shipped scene
+            # the bounds on h, Omega and the IAD tensor must not act in a shipped scene; the
+            # neighbour-count ceiling (nb_ceiling) is meant to act (the blast centre, a star's
+            # surface), so its hits are reported, not counted as a difference
             from pysph_iad.io.diagnostics import BOUND_COLUMNS, read_diagnostics
             diag = read_diagnostics(snaps[0].parent / "diagnostics.csv")
             hits = {c: int(diag[c].max()) for c in BOUND_COLUMNS if diag[c].size and diag[c].max() > 0}
-            if hits:
-                lines.append(f"bounds hit in this checkout: {hits}")
+            acting = {c: v for c, v in hits.items() if c != "nb_ceiling_hits"}
+            if acting:
+                lines.append(f"bounds hit in this checkout: {acting}")
             differ += bool(lines) or not same_t
+            note = f" (count ceiling acted: {hits['nb_ceiling_hits']} hits)" if "nb_ceiling_hits" in hits else ""
             print(f"{name}: {snaps[0].name}, {ndata} fields: "
-                  + ("bit-identical" if not lines and same_t else "; ".join(lines) or "times differ"))
+                  + ("bit-identical" + note if not lines and same_t else "; ".join(lines) or "times differ"))
     return 1 if differ else 0
 
 
