@@ -48,5 +48,5 @@ py.extension_module('_core',
 install_subdir('pysph_iad', install_dir: py.get_install_dir(), exclude_directories: ['__pycache__'])
 
 # the shipped namelists, as package data (pysph_iad/inputs/*.nml in an installed copy; an
-# editable install maps them to this tree's inputs/): pysph_iad.shipped finds them
+# editable install maps them to this tree's inputs/): pysph_iad.config.shipped finds them
 install_subdir('inputs', install_dir: py.get_install_dir() / 'pysph_iad')

@@ -346,7 +346,7 @@ subroutine eos(kind, params, n, rho, u, ye, temp, pres, cs, nr, nt, ny, logrho, 
                logpress, logenergy, logcs2, energy_shift, nbad, nclamp)
   ! The one EOS entry (sph_eos.eos_evaluate): P and c_s from rho and u for every particle,
   ! kind EOS_IDEAL / EOS_POLYTROPE (params = gamma, K) or EOS_TABLE (a stellarcollapse.org
-  ! table: pysph_iad.eos_table.EosTable, uniform axes log10 rho, log10 T[MeV], Ye; logpress,
+  ! table: pysph_iad.physics.eos_table.EosTable, uniform axes log10 rho, log10 T[MeV], Ye; logpress,
   ! logenergy, log10 cs2 as Fortran (nr, nt, ny), passed in on every call), which also
   ! returns T (in K; its value on entry is the u -> T inversion's guess, <= 0: none) and
   ! nclamp = particles clamped to the table's edge in (rho, T, Ye). An analytic kind reads

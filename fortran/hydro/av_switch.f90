@@ -13,7 +13,7 @@
 !   alpha_loc = alpha_max (2h)^2 A / (v_sig^2 + (2h)^2 A),
 ! v_sig,a = max over a and its list of (c_a + c_b)/2 - min(0, v_ab . r_ab / r_ab) (sph_signal's
 ! pair signal velocity with Cullen & Dehnen's c_ab and coefficient: signal.inc), and the
-! decay rate 1/tau = decay v_sig / h. The caller evolves alpha with them (pysph_iad/terms/hydro.py).
+! decay rate 1/tau = decay v_sig / h. The caller evolves alpha with them (pysph_iad/physics/terms/hydro.py).
 ! The acceleration is the total one of the evaluation, so the pass runs after every term.
 ! Gather-only over each particle's own list (pairs with r >= 2 h_a carry no gradient weight
 ! but count for v_sig), so the result does not depend on the thread count.

@@ -1,5 +1,5 @@
 ! sph_blocks: the per-particle bookkeeping of one block-step substep in one pass over the
-! particles (pysph_iad.blocksteps.block_substep): the opening kicks of the steps that start
+! particles (pysph_iad.timestepping.blocksteps.block_substep): the opening kicks of the steps that start
 ! now, the drift of everyone to the next end of a step (periodic axes folded back as numpy's
 ! mod does: fmod, then the divisor added to a remainder of the other sign), the drift of
 ! rho, h and the IAD coefficients, and the prediction of v and u to the new time from the

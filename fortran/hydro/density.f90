@@ -95,7 +95,7 @@ contains
     integer, intent(in) :: use_w2, ntau
     ! the collapse of the solve to h -> 0: particles whose own kernel value (with those at zero
     ! distance) holds rho h^d = m eta^d alone, so that no h > 0 solves it (coincident
-    ! particles, or nb at or below the kernel's nb_min: pysph_iad/kernel_norms.py); their count
+    ! particles, or nb at or below the kernel's nb_min: pysph_iad/geometry/kernel_norms.py); their count
     ! and the largest such particle's index (0: none)
     integer, intent(out) :: ncollapse, collapsed
     real(dp), intent(in) :: w2(n)

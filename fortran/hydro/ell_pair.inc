@@ -1,5 +1,5 @@
 ! sph_ell_pair: one pair's term of the continuity density's diffusion of ell = ln(rho/rho_sum)
-! (pysph_iad/terms/hydro.py; README "Continuity density"):
+! (pysph_iad/physics/terms/hydro.py; README "Continuity density"):
 !   d ln rho_a/dt += (8 kappa/q_a) sum_b pair_ell_diffusion(...)
 !   pair term = m_b q_a q_b c_a c_b (W_a + W_b) (ell_b - ell_a)
 !               / ((q_a + q_b)(rho_a + rho_b)(c_a + c_b)(h_a + h_b))

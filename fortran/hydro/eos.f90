@@ -8,7 +8,7 @@
 ! (params(1) = gamma, params(2) = K), whose u follows P/((gamma-1) rho). Later issues add a
 ! tabulated nuclear EOS (Lattimer-Swesty style) as another kind with its table passed in.
 ! eos_table_update is that kind (EOS_TABLE): a stellarcollapse.org-format table, owned by
-! Python (pysph_iad.eos_table) and passed in on every call, interpolated trilinearly in
+! Python (pysph_iad.physics.eos_table) and passed in on every call, interpolated trilinearly in
 ! (log10 rho, log10 T, Ye); u -> T is inverted by a bracketed Newton iteration in log10 T
 ! (at most MAXIT iterations: it always terminates), and states outside the table are clamped
 ! to its edge and counted (never a NaN).

@@ -1,11 +1,11 @@
 ! sph_sums: whole-state passes that run every step or substep, where a numpy expression would
 ! make one serial pass (or several) over every particle: the conserved quantities (the
 ! driver's diagnostics row and energy guard; pysph_iad.io.diagnostics.conserved), and a field
-! to a power (the generalised volumes' estimator X = V^p, pysph_iad.step.VolumeElements).
+! to a power (the generalised volumes' estimator X = V^p, pysph_iad.timestepping.step.VolumeElements).
 !
 ! The conserved quantities:
 ! A particle inside its block step (open(a) /= 0) counts with its predicted v and u at the
-! current time, the others with their own (pysph_iad.blocksteps.synchronised), so no copy of
+! current time, the others with their own (pysph_iad.timestepping.blocksteps.synchronised), so no copy of
 ! the state is made. The loop is serial, in the particles' order: the sums do not depend on
 ! the thread count (a run's diagnostics are the same for any), and one pass over ~20 doubles
 ! per particle is a small part of a substep.
