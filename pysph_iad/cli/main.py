@@ -36,7 +36,7 @@ def _folder(text: str) -> Path:
 def _run_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="python -m pysph_iad", usage=USAGE,
-        description="Run an SPH scene described by a Fortran namelist (see inputs/ and the README).")
+        description="Run an SPH scene described by a Fortran namelist (see inputs/ and the documentation in docs/).")
     p.add_argument("namelist", type=Path,
                    help="the scene's namelist file (e.g. inputs/sedov.nml, mine.nml), or the name "
                    "of a shipped one (e.g. sedov; `python -m pysph_iad list` shows them)")

@@ -303,7 +303,7 @@ def group_text(group: str, obj: Any) -> str:
 
 
 def group_markdown(group: str, cls: type, note: str = "") -> list[str]:
-    """The markdown table of one group's keys, for the README."""
+    """The markdown table of one group's keys, for the namelist reference (docs, `keys`)."""
     doc = (cls.__doc__ or "").strip()
     doc = "" if doc.startswith(cls.__name__ + "(") else doc  # dataclass's generated doc
     out = [f"### `&{group}`{note}", "", *([doc.splitlines()[0], ""] if doc else []),

@@ -16,7 +16,7 @@ from pysph_iad.config.namelist import param
 _T = "code time"
 
 
-# kw_only: required keys need not come first, so fields keep the order the README shows.
+# kw_only: required keys need not come first, so fields keep the order the namelist reference shows.
 @dataclass(frozen=True, kw_only=True)
 class RunConfig:
     """What to simulate and when to stop."""
@@ -83,7 +83,7 @@ def preset_values(preset: str, scheme: str, density: str | None = None,
     diffusion and relaxation still come with it; density = 'summation' gives the paper's iad0.
     Every other scheme (and preset 'paper') keeps the summation density and standard volumes,
     and so does a run that holds its particles (``moving`` False: &run evolve = 'energy_only',
-    where no density is integrated and the paper's iad0 measures better: README "Thermal
+    where no density is integrated and the paper's iad0 measures better: docs "Thermal
     wave").
     """
     if preset not in PRESETS:
@@ -119,7 +119,7 @@ class SphConfig:
         "sets always wins). 'continuity_ve' (the default): with scheme = 'iad0', density = "
         "'continuity', volume = 'generalised' (X = V^0.7 of the integrated rho), volume_weights "
         "= 'crossed', continuity_diffusion = 0.5, continuity_relaxation = 50: the variant that "
-        "measures best over Sedov, the stars and the thermal wave (README \"Which to use, and "
+        "measures best over Sedov, the stars and the thermal wave (docs \"Presets: which to use, and "
         "the default\"); the other schemes, and a run that holds its particles (&run evolve = "
         "'energy_only'), keep the summation density and standard volumes, and density = "
         "'summation' keeps the paper's iad0. 'paper': the summation density and "
@@ -171,7 +171,7 @@ class SphConfig:
         "SummationDensities). Meant for scheme = 'iad0', whose divergence is linear-exact (std, "
         "iad0_vector and hybrid lose a blast with it), and for blasts, shocks and instabilities: "
         "alone it does not hold a star over many periods, with continuity_diffusion it holds the "
-        "n = 3/2 one (README \"Continuity density\"). With volume = 'generalised' (scheme 'iad0', "
+        "n = 3/2 one (docs \"Continuity density\"). With volume = 'generalised' (scheme 'iad0', "
         "crossed weights, X = V^p of the integrated rho or a particle constant) the pair form "
         "takes the weights X and the IAD tensor the rate's weights X_b V_a/X_a; on block steps (&timestep individual) each particle's ln rho has its own "
         "kick-drift-kick, as u.")
@@ -181,14 +181,14 @@ class SphConfig:
         "(ell_b - ell_a), q = P/rho (q_ab, c_ab the pair's harmonic means), and du/dt q times it, so the entropy is kept exactly and "
         "the energy too (the pair terms of m q d ln rho cancel); it damps the particle-scale "
         "drift of the integrated rho from the kernel sum (at rate ~kappa c/h), which otherwise "
-        "grows and takes a star apart, and leaves the smooth part (README \"Continuity "
+        "grows and takes a star apart, and leaves the smooth part (docs \"Continuity "
         "density\").")
     continuity_relaxation: float = param(0.0, min=0, max=1e6,
         doc="With density = 'continuity': pull the integrated rho back to the kernel sum at "
         "fixed u, d ln rho_a/dt -= ln(rho_a/rho_sum_a) c_a/(K h_a), K this key (in kernel "
         "sound-crossing times h/c; 0: off; the default preset gives iad0 50). The energy is unchanged (u is not); "
         "each particle's entropy moves by (1 - gamma) times the correction, which removes the "
-        "slow smooth drift of rho from the kernel sum that the diffusion cannot (README "
+        "slow smooth drift of rho from the kernel sum that the diffusion cannot (docs "
         "\"Continuity density\").")
     volume: str = param("standard", choices=("standard", "generalised"),
         doc="Volume elements: 'standard' (V = m/rho, rho = sum m W) or 'generalised' (V_a = X_a/k_a, "
@@ -246,7 +246,7 @@ class SphConfig:
 
     @classmethod
     def preset_note(cls, name: str) -> str | None:
-        """How ``preset`` sets key ``name``'s default, for the README table (None: it does not)."""
+        """How ``preset`` sets key ``name``'s default, for the namelist reference (None: it does not)."""
         return _PRESET_NOTES.get(name)
 
     def cross_check(self) -> list[tuple[str, str]]:
@@ -386,7 +386,7 @@ class TimestepConfig:
         doc="Individual time steps: where either particle of a pair would change its density by "
         "more than this fraction over its step (abs(d ln rho/dt) dt_limit), the pair's factor is 1 "
         "instead of limiter: the two take the same level (0: never). The young blast's energy "
-        "error is made by such pairs on neighbouring levels (README \"Time to solution against Phantom and SWIFT\").")
+        "error is made by such pairs on neighbouring levels (docs \"Performance\": \"Time to solution against Phantom and SWIFT\").")
     halo: str = param("auto", choices=("auto", "predicted", "solved"),
         doc="Individual time steps, the inactive neighbours an active particle reads: "
         "'predicted' (h, rho and the IAD coefficients drifted with the particle's last drho/dt, "

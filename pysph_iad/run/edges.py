@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pysph_iad.core.errors import PysphError
 
-#: peak bytes per particle of a step (benchmarks/bench_step.py, README "Speed and memory":
+#: peak bytes per particle of a step (benchmarks/bench_step.py, docs "Performance": "Speed and memory":
 #: 1125 B at 100 neighbours, iad0, set-up arrays included): a fixed part and one per neighbour
 BYTES_FIXED, BYTES_PER_NEIGHBOUR = 400.0, 7.25
 

@@ -9,7 +9,7 @@ E_0 and S_0 at the run's start (carried over a restart in the snapshot's metadat
 work the external terms did (their ``energy_rate``, trapezoidal in time; 0 for a closed
 system). Past ``&timestep energy_error_max`` the step is refused and the run stops with
 :class:`~pysph_iad.core.errors.UnstableRun`, the state before it written as the last good
-snapshot. The shipped scenes conserve energy to 1e-3 or better (README "Where methods
+snapshot. The shipped scenes conserve energy to 1e-3 or better (docs "Where methods
 fail"), so the default 0.05 stops only a run that is already wrong by far more than any
 scheme's error; 0 switches the guard off.
 

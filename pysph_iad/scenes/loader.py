@@ -138,7 +138,7 @@ def config_to_namelist_text(cfg: Config) -> str:
 
 
 def keys_markdown() -> str:
-    """One markdown table per group (scene groups last), for the README."""
+    """One markdown table per group (scene groups last): the namelist reference (docs, `keys`)."""
     out: list[str] = []
     for g, cls in [*CORE_GROUPS.items(), *sorted(scene_registry().items())]:
         out += group_markdown(g, cls, "" if g in CORE_GROUPS else f" (only with `scene = '{g}'`)")

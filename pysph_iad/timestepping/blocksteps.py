@@ -27,7 +27,7 @@ One substep (:func:`block_substep`), from the block's tick T:
    the active one's; an inactive neighbour's v and u are its predicted ones. Without the
    halo (an inactive neighbour read with the h, rho, Omega and c_ij of its last evaluation,
    drifted, Phantom's and GADGET's practice) the IAD0 pairs lose their balance in time: the
-   32^3 Sedov gained 1.5e-3 of E0 by t = 0.1 (README "Time to solution");
+   32^3 Sedov gained 1.5e-3 of E0 by t = 0.1 (docs "Performance": "Time to solution");
 5. the active particles get their closing half kick with the new rates, and a new level:
    the smallest k with D/2^k <= dt_limit, where dt_limit is the criteria's limit capped at
    LIMITER (2) times the smallest limit among the particle's neighbours (the limiter, gathered);
@@ -72,7 +72,7 @@ LEVELS = 40
 TICKS = 1 << LEVELS
 #: the limiter, gathered: a particle's step limit at most this factor above the smallest
 #: limit among its neighbours (a power of 2; 4 let the 32^3 Sedov drift to |dE|/E0 1.4e-3
-#: by t = 0.1, 2 keeps it at the global steps' 8.7e-4: README "Time to solution"); the
+#: by t = 0.1, 2 keeps it at the global steps' 8.7e-4: docs "Performance": "Time to solution"); the
 #: namelist's &timestep limiter (a run's Block carries its Limiter)
 LIMITER = 2.0
 #: the limiter, scattered: an inactive neighbour of an active particle more than this many

@@ -167,7 +167,7 @@ class _KeptGeometry:
 #: and build it again only when the leaves' padded box volumes (what the neighbour walk
 #: scans) have grown by this factor since (``NeighbourSearch.refit``); at 1.25 the 32^3 Sedov
 #: builds once per block and its tree time falls from 3.0 to 0.06 s, of which the looser
-#: leaves' walks take part back (README "Time to solution"; the factor itself not tuned)
+#: leaves' walks take part back (docs "Performance": "Time to solution"; the factor itself not tuned)
 TREE_GROW = 1.25
 
 _GEOMETRY_FIELDS = ("rho", "h", "omega", "nneigh", "iad_fallback")
@@ -260,7 +260,7 @@ class Step:
         #: IAD coefficients of the inactive particles in the active ones' lists (the *halo*),
         #: so that the pairs the active particles sum over read a neighbour's geometry at the
         #: current positions; False ('predicted', the default) reads the neighbours' drifted
-        #: geometry, as Phantom and GADGET do (README "Time to solution against Phantom and SWIFT")
+        #: geometry, as Phantom and GADGET do (docs "Performance": "Time to solution against Phantom and SWIFT")
         if halo == "auto":      # the softening correction sums the neighbours' zeta
             halo = "solved" if softened else "predicted"
         self.halo = halo == "solved"

@@ -13,7 +13,7 @@ from pysph_iad.scenes.sedov.params import SedovParams
 #: compare schemes (``accuracy-study``, ``benchmarks/method_table.py``): global steps with the
 #: per-particle criterion at courant 0.2, which hold the time integration fixed and exactly
 #: conservative while the spatial method varies. The shipped ``inputs/sedov.nml`` runs block
-#: steps at the per-pair criterion instead (README "Time to solution").
+#: steps at the per-pair criterion instead (docs "Performance": "Time to solution").
 GLOBAL_STEPS = {"courant": 0.2, "force": 0.25, "energy": 0.3, "signal": "particle",
                 "individual": False}
 

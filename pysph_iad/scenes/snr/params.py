@@ -61,7 +61,7 @@ class SnrParams:
                                "ambient_gap x its mean spacing (m_AM/rho_AM)^(1/3): 0 cuts it at "
                                "the ejecta's edge, where a lattice point can sit next to an edge "
                                "ejecta particle that flies into it at 15,000 km/s (the paper "
-                               "scale's first step, see the README); 0.5 leaves half a spacing "
+                               "scale's first step, see the docs' scene page); 0.5 leaves half a spacing "
                                "between the two sets.", min=0, max=5)
     perturb_mode: int = param(12, doc="Mode number m of the radial-velocity perturbation of eq. "
                               "22, dv_r = delta (1 - exp(-(r/R_ej)^2)) cos(m theta), theta the "

@@ -30,7 +30,7 @@ class WdMergerParams:
                               min=0)
     braking_period: float = param(29.3, doc="P of the braking law: how long it acts (the "
                                   "paper's 29.3 s, half the Keplerian period of the initial "
-                                  "orbit; see the README); 0: the Keplerian period 2 pi "
+                                  "orbit; see the docs' scene page); 0: the Keplerian period 2 pi "
                                   "sqrt(a^3 / (G M_tot)) of the initial orbit.", units="s",
                                   min=0)
     relaxed_star: str = param("", doc="The relaxed star both stars are copies of (an HDF5 "
