@@ -121,7 +121,9 @@ def _dedent(sig: list[str]) -> str:
 
 def write_fortran(out: Path, src: Path) -> list[str]:
     out.mkdir(parents=True)
-    files = sorted(src.rglob("*.f90"), key=lambda p: (p.name.startswith("api"), str(p)))
+    # the modules (.f90) and the fragments they include (.inc: one pair's operator, inlined)
+    files = sorted([*src.rglob("*.f90"), *src.rglob("*.inc")],
+                   key=lambda p: (p.name.startswith("api"), str(p)))
     labelled: set[str] = set()
     stems = []
     for path in files:
@@ -129,6 +131,8 @@ def write_fortran(out: Path, src: Path) -> list[str]:
         rel = path.relative_to(ROOT).as_posix()
         mod = next((m.group(1) for ln in lines if (m := re.match(r"^\s*module\s+(\w+)\s*$", ln, re.I))), None)
         stem = path.relative_to(src).with_suffix("").as_posix().replace("/", "-")
+        if path.suffix == ".inc":
+            stem += "-inc"
         stems.append(stem)
         page = [f"(f90-file-{stem})=", f"# `{rel}`", ""]
         page += [f"Module `{mod}`." if mod else
