@@ -3,8 +3,8 @@
 The package is layered; each subpackage imports only those below it (the contract is in
 pyproject.toml, checked by ``lint-imports``), from the top:
 
-``cli`` > ``studies`` > ``run`` > ``analysis`` > ``scenes`` > ``timestepping`` > ``physics`` >
-``io`` > ``config`` > ``geometry`` > ``reference`` > ``core``.
+``cli`` > ``studies`` > ``run`` > ``analysis`` > ``scenes`` > ``timestepping`` > ``parallel`` >
+``physics`` > ``io`` > ``config`` > ``geometry`` > ``reference`` > ``core``.
 
 The compiled kernels as a library on your own numpy arrays: :mod:`pysph_iad.lib`
 (``from pysph_iad import lib``: ``lib.neighbours``, ``lib.density``, ``lib.gradient``,
