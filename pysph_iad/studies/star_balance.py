@@ -28,20 +28,10 @@ import numpy as np
 def _config(nml: str, sets: list[str]):
     """The namelist with ``group.key=value`` sets, from &sph preset = 'paper' (the schemes as
     the paper has them; a set of sph.preset wins)."""
-    from pysph_iad.scenes.loader import load_config
+    from pysph_iad.scenes.loader import load_config, parse_sets
     over: dict[str, dict] = {"sph": {"preset": "paper"}}
-    for item in sets:
-        key, _, val = item.partition("=")
-        group, _, name = key.partition(".")
-        try:
-            v: object = int(val)
-        except ValueError:
-            try:
-                v = float(val)
-            except ValueError:
-                v = {".true.": True, "true": True, ".false.": False,
-                     "false": False}.get(val.lower(), val)
-        over.setdefault(group, {})[name] = v
+    for group, kv in parse_sets(sets).items():   # the command line's own --set reading
+        over.setdefault(group, {}).update(kv)
     return load_config(nml, over)
 
 
