@@ -16,8 +16,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 if __name__ == "__main__":
     sys.meta_path[:] = [f for f in sys.meta_path if type(f).__name__ != "MesonpyMetaFinder"]
-    for name in [m for m in sys.modules if m == "pysph_iad" or m.startswith("pysph_iad.")]:
-        del sys.modules[name]
     sys.path.insert(0, str(ROOT))
     from importlinter.cli import lint_imports_command
     sys.argv = ["lint-imports", str(ROOT / "pyproject.toml"), "--no-cache", *sys.argv[1:]]

@@ -3,9 +3,7 @@ through f2py): the one module of the package that imports it. Every other module
 Fortran routines as ``from pysph_iad.core.extension import _core``."""
 from __future__ import annotations
 
-import importlib
-
 #: the f2py module (its routines are those of fortran/api*.f90)
-_core = importlib.import_module("pysph_iad._core")
+from pysph_iad import _core
 
 __all__ = ["_core"]

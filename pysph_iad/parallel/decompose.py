@@ -41,8 +41,9 @@ class Decomposition:
 
 def cut_by_work(keys: np.ndarray, work: np.ndarray, nranks: int) -> Decomposition:
     """Splitters that give each of ``nranks`` ranks a contiguous range of keys whose summed work
-    is nearest k W / R at its upper end (W the total). Every rank gets at least one particle;
-    particles of equal key are never split between ranks."""
+    is nearest k W / R at its upper end (W the total). Every rank gets at least one particle
+    (more ranks than particles are refused); particles of equal key are never split between
+    ranks, so a run of equal keys across a cut goes to the later rank whole."""
     keys = np.asarray(keys, dtype=np.uint64)
     work = np.asarray(work, dtype=np.float64)
     n = keys.size
