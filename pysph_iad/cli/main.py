@@ -160,9 +160,23 @@ def _run(argv: list[str]) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    from pysph_iad.parallel.comm import abort_on_error, launched_size, world
     try:
         if argv and argv[0] in COMMANDS:
             return COMMANDS[argv[0]][0](argv[1:])
+        if launched_size() > 1:
+            w = world()       # mpirun without mpi4py: one line, before any work
+            try:
+                return _run(argv)
+            except PysphError as exc:
+                # raised alike on every rank (the input checks, the run's collective failures):
+                # said once
+                if w.rank == 0:
+                    print(f"pysph_iad: error: {exc}", file=sys.stderr, flush=True)
+                return 1
+            except Exception as exc:    # anything else on one rank: stop the job, never a hang
+                abort_on_error(w, exc)
+                raise
         return _run(argv)
     except PysphError as exc:
         print(f"pysph_iad: error: {exc}", file=sys.stderr)

@@ -73,6 +73,8 @@ class ParticleState:
         self._arrays[name] = arr
 
     def __getattr__(self, name: str) -> np.ndarray:
+        if "_arrays" not in self.__dict__:      # being unpickled (sent to another rank)
+            raise AttributeError(name)
         try:
             return self.__dict__["_arrays"][name]
         except KeyError:

@@ -86,12 +86,17 @@ class DiagnosticsFile(SeriesFile):
 
     def append(self, state: ParticleState, dt: float, criterion: str, n_fallback: int, wall: float,
                bounds: dict[str, int] | None = None, e_work: float = 0.0,
-               sums: dict[str, float] | None = None) -> dict[str, float]:
-        """One row; ``sums``: the state's :func:`conserved` figures if the caller has them."""
+               sums: dict[str, float] | None = None,
+               nneigh: tuple[int, float, int] | None = None) -> dict[str, float]:
+        """One row; ``sums``: the state's :func:`conserved` figures if the caller has them,
+        ``nneigh``: the neighbour counts' (min, mean, max) likewise (a run across ranks has
+        both from every rank, the state only its own)."""
         row: dict[str, object] = {"step": state.step, "time": state.time, "dt": dt, "dt_criterion": criterion}
         row.update(sums if sums is not None else conserved(state))
-        nn = state.nneigh
-        row.update(nneigh_min=int(nn.min()), nneigh_mean=float(nn.mean()), nneigh_max=int(nn.max()),
+        if nneigh is None:
+            nn = state.nneigh
+            nneigh = (int(nn.min()), float(nn.mean()), int(nn.max()))
+        row.update(nneigh_min=int(nneigh[0]), nneigh_mean=float(nneigh[1]), nneigh_max=int(nneigh[2]),
                    iad_fallback=n_fallback, wall=wall)
         row.update({c: (bounds or {}).get(c, 0) for c in BOUND_COLUMNS})
         row.update(e_work=float(e_work), e_budget=float(row["e_tot"]) - float(e_work))

@@ -182,8 +182,8 @@ class Run:
             # then start afresh from it (a new block at its time) instead of asking for it
             from_global = self.individual and not blocksteps.has_bin_state(restart)
             block_fields = blocksteps.bin_fields(self.step) if self.individual and not from_global else ()
-            state, meta = read_snapshot(restart, (*self.step.fields, *self.scene.fields,
-                                                  *(f for f in block_fields if f != "active")))
+            state, meta = self._read_restart(restart, (*self.step.fields, *self.scene.fields,
+                                                         *(f for f in block_fields if f != "active")))
             changes = restart_changes(cfg, meta.namelist_text)
             if changes and not self.allow_changes:
                 raise PysphError(
@@ -219,19 +219,18 @@ class Run:
                     self.log(f"{restart.name} has no block-step state (a global-step run): "
                              f"block steps start afresh at t = {state.time:.6g}")
             self.outdir.mkdir(parents=True, exist_ok=True)
-            diag = DiagnosticsFile(self.outdir / "diagnostics.csv", restart_step=state.step)
-            monitor = SceneMonitor.open(cfg, self.outdir, restart_step=state.step)
+            diag, monitor = self._series(state.step)
             self.log(f"restarting from {restart} at step {state.step}, t = {state.time:.6g}")
         else:
-            state = self.scene.setup(cfg, self.outdir)
+            state = self._set_up()
             state.ensure_fields(self.scene.fields)
             if self.individual:
                 state.ensure_fields(blocksteps.bin_fields(self.step))
             snap_index = 0
             self.outdir.mkdir(parents=True, exist_ok=True)
-            diag = DiagnosticsFile(self.outdir / "diagnostics.csv")
-            monitor = SceneMonitor.open(cfg, self.outdir)
-        if 2.0 * state.h.max() >= 0.5 * np.min([self.step.domain.boxsize[k] for k in range(cfg.domain.ndim)
+            diag, monitor = self._series(None)
+        state = self._distribute(state)
+        if 2.0 * self._max(state.h) >= 0.5 * np.min([self.step.domain.boxsize[k] for k in range(cfg.domain.ndim)
                                                 if self.step.domain.periodic[k]] or [np.inf]):
             raise RuntimeFailure("the initial smoothing length is too large for the periodic box "
                                  "(need 2h < L/2): use more particles or fewer neighbours")
@@ -242,7 +241,8 @@ class Run:
         def start_guard() -> EnergyGuard:
             # after the evaluation that gives phi (a set-up that did not evaluate has none)
             return EnergyGuard.start(cfg.timestep.energy_error_max, state, self.step.energy_rate(state),
-                                     meta.meta if restart is not None else None)
+                                     meta.meta if restart is not None else None,
+                                     sums=self._sums(state))
         t_wall0 = time.perf_counter()
         if not state.forces_valid:
             report = self.step.compute(state)
@@ -252,8 +252,8 @@ class Run:
             self.criterion = report.dt_criterion
             self.guard = start_guard()
             diag.append(state, state.dt, self.criterion, report.n_fallback, 0.0, _bounds(report),
-                        self.work)
-            monitor.append(state)
+                        self.work, sums=self._sums(state), nneigh=_nneigh(report))
+            self._monitor(monitor, state)
             self.write(state, snap_index)
             snap_index += 1
         if self.guard is None:
@@ -270,6 +270,7 @@ class Run:
         while state.time < t_end * (1 - 1e-12) and (limit is None or steps < limit):
             # dt_floor judges the physical step: a step shortened only to land on an output
             # time (or t_end) may be arbitrarily small without anything being wrong
+            state = self._rebalance(state, steps)
             if self.individual:
                 state, steps, snap_index, k_snap, next_snap = self._substep(
                     state, diag, monitor, steps, snap_index, k_snap, next_snap, t_wall0, t_start)
@@ -288,23 +289,23 @@ class Run:
                 new, report = kdk_step(state, self.step, dt)
             except RuntimeFailure as exc:
                 self.fail(state, snap_index, str(exc))
-            bad = unphysical(new)
+            bad = self._agree(unphysical(new))
             if bad:
                 self.fail(state, snap_index, bad)
             self._eos_clamps(new, report, lambda why: self.fail(state, snap_index, why))
-            sums = conserved(new)
+            sums = self._sums(new)
             unstable = self.guard.check(new, self.step.energy_rate(new), dt, sums["e_tot"])
             if unstable:
                 self.fail(state, snap_index, unstable, UnstableRun)
             new.dt = report.dt
             state = new
             steps += 1
-            self.updates += state.n
+            self.updates += self._total(state.n)
             self.criterion = report.dt_criterion
             wall = time.perf_counter() - t_wall0
             diag.append(state, dt, why, report.n_fallback, wall, _bounds(report), self.work,
-                        sums=sums)
-            monitor.append(state)
+                        sums=sums, nneigh=_nneigh(report))
+            self._monitor(monitor, state)
             if state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12):
                 self.write(state, snap_index)
                 snap_index += 1
@@ -321,6 +322,17 @@ class Run:
             self.write(state, snap_index)
         self.log(f"done: {steps} steps, t = {state.time:.6g}, {duration(wall).strip()} wall, "
                  f"output in {self.outdir}")
+        result = self._finish(state, t_end)
+        if self.block is not None:
+            self.t_eval += self.block.t_eval
+            self.t_book += self.block.t_book
+            self.block.t_eval = self.block.t_book = 0.0
+        return RunResult(state, self.outdir, self.snapshots, result, steps, wall, self.updates,
+                         self.t_eval, self.t_book)
+
+    def _finish(self, state: ParticleState, t_end: float) -> dict | None:
+        """The scene's report (at t_end) and the run's figures."""
+        cfg = self.cfg
         result = None
         if state.time >= t_end * (1 - 1e-9):
             result = self.scene.report(cfg, state, self.outdir)
@@ -329,12 +341,39 @@ class Run:
             for png in [*plot_run(self.outdir, cfg, state),
                         *self.scene.figures(cfg, state, self.outdir)]:
                 self.log(f"plot: {png}")
-        if self.block is not None:
-            self.t_eval += self.block.t_eval
-            self.t_book += self.block.t_book
-            self.block.t_eval = self.block.t_book = 0.0
-        return RunResult(state, self.outdir, self.snapshots, result, steps, wall, self.updates,
-                         self.t_eval, self.t_book)
+        return result
+
+    # --- what a run across ranks does otherwise (pysph_iad.run.distributed) -----------------
+    def _set_up(self) -> ParticleState:
+        return self.scene.setup(self.cfg, self.outdir)
+
+    def _read_restart(self, restart: Path, fields: tuple[str, ...]):
+        return read_snapshot(restart, fields)
+
+    def _distribute(self, state: ParticleState) -> ParticleState:
+        return state
+
+    def _series(self, restart_step: int | None):
+        diag = DiagnosticsFile(self.outdir / "diagnostics.csv", restart_step=restart_step)
+        return diag, SceneMonitor.open(self.cfg, self.outdir, restart_step=restart_step)
+
+    def _monitor(self, monitor: SceneMonitor, state: ParticleState) -> None:
+        monitor.append(state)
+
+    def _sums(self, state: ParticleState, open_=None) -> dict[str, float]:
+        return conserved(state, open_)
+
+    def _agree(self, bad: str) -> str:
+        return bad
+
+    def _max(self, values: np.ndarray) -> float:
+        return float(values.max())
+
+    def _total(self, n: int) -> int:
+        return n
+
+    def _rebalance(self, state: ParticleState, steps: int) -> ParticleState:
+        return state
 
     def _substep(self, state, diag, monitor, steps, snap_index, k_snap, next_snap, t_wall0, t_start):
         """One substep of the block steps (:mod:`pysph_iad.timestepping.blocksteps`); a new block starts
@@ -373,7 +412,7 @@ class Run:
         # the conserved quantities once, with the particles inside their steps counted at
         # their predicted v and u (blocksteps.open_steps; no copy of the state)
         open_ = blocksteps.open_steps(new, block)
-        sums = conserved(new, open_)
+        sums = self._sums(new, open_)
         unstable = self.guard.check(new, self._power(new, block), dt, sums["e_tot"])
         if unstable:
             fail(unstable, UnstableRun)
@@ -390,8 +429,8 @@ class Run:
         self.updates += nact
         wall = time.perf_counter() - t_wall0
         diag.append(state, dt, f"block:{nact}", report.n_fallback, wall, _bounds(report), self.work,
-                    sums=sums)
-        monitor.append(state)
+                    sums=sums, nneigh=_nneigh(report))
+        self._monitor(monitor, state)
         if block.done and (state.time >= next_snap * (1 - 1e-12) or state.time >= t_end * (1 - 1e-12)):
             self.write(state, snap_index)
             snap_index += 1
@@ -459,6 +498,10 @@ class Run:
                              f"to go on from it once the cause is fixed, run with --restart {path}")
 
 
+def _nneigh(report) -> tuple[int, float, int]:
+    return (report.nneigh_min, report.nneigh_mean, report.nneigh_max)
+
+
 def _bounds(report) -> dict[str, int]:
     return {k: getattr(report, k, 0) for k in ("h_max_hits", "omega_min_hits", "iad_min_neigh_hits",
                                               "eos_clamp_rho", "eos_clamp_temp", "eos_clamp_ye",
@@ -481,7 +524,17 @@ def duration(seconds: float) -> str:
 def run(cfg: Config, output_dir: Path | None = None, restart: Path | None = None,
         threads: int | None = None, quiet: bool = False, max_steps: int | None = None,
         check_memory: bool = True, allow_changes: bool = False) -> RunResult:
+    """One run; across MPI ranks when ``mpirun`` started more than one
+    (:mod:`pysph_iad.run.distributed`)."""
+    from pysph_iad.parallel.comm import world
+    w = world()
     nthreads = threads if threads is not None else cfg.run.threads
+    if w.size > 1:
+        from pysph_iad.run.distributed import DistributedRun, threads_per_rank
+        nthreads = threads_per_rank(nthreads)
+        set_threads(nthreads)
+        return DistributedRun(cfg, w, output_dir, quiet, check_memory,
+                              allow_changes).execute(restart, max_steps)
     set_threads(nthreads)
     return Run(cfg, output_dir, quiet, check_memory, allow_changes).execute(restart, max_steps)
 

@@ -39,14 +39,14 @@ class EnergyGuard:
 
     @classmethod
     def start(cls, bound: float, state: ParticleState, power: float,
-              meta: dict | None = None) -> "EnergyGuard":
+              meta: dict | None = None, sums: dict[str, float] | None = None) -> "EnergyGuard":
         """The guard of a run starting from ``state`` (its reference from ``meta``, a
         restart's snapshot metadata, when that has one)."""
         meta = meta or {}
         if all(k in meta for k in META_KEYS):
             return cls(bound, float(meta["EnergyReference"]), float(meta["EnergyScale"]),
                        float(meta["ExternalWork"]), power)
-        c = energies(state)
+        c = sums if sums is not None else energies(state)
         scale = c["e_kin"] + c["e_int"] + abs(c["e_pot"])
         return cls(bound, c["e_tot"], scale if scale > 0 else 1.0, 0.0, power)
 

@@ -272,6 +272,12 @@ class Step:
         #: the particles whose geometry the last partial evaluation solved (active + halo,
         #: 1-based int32; None outside partial evaluations)
         self.geo_act: np.ndarray | None = None
+        #: a run across ranks (``pysph_iad.run.distributed``): the state holds the rank's own
+        #: particles (``state.active``) and ghost copies of the other ranks' that they reach,
+        #: and this object refreshes the ghosts between the phases (``geometry`` after the h
+        #: solve, ``coefficients`` after the IAD pass, ``accelerations`` before the terms'
+        #: ``finish``); None in a run on one rank
+        self.halo_hook = None
 
     @classmethod
     def from_config(cls, cfg, scene_terms: Sequence[Term] = ()) -> "Step":
@@ -442,6 +448,7 @@ class Step:
         if nfail:
             raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
                                  f"(h limited to {self.search.hmax:.3g} by the periodic box?)")
+        self._halo_geometry(state)
         t0 = time.perf_counter()
         exact = False
         if s.hratio_max > SLACK:       # some h grew past the slack: walk again, exactly
@@ -501,6 +508,7 @@ class Step:
             state.rho_sum[sel] = rho_sum[sel] * (state.mass[sel] / xv[sel])
             state.nneigh[sel] = nneigh[sel]
         t["density"] = time.perf_counter() - t0
+        self._halo_geometry(state)
         return True
 
     def _continuity_geometry_count(self, state: ParticleState, t: dict[str, float]) -> bool:
@@ -538,6 +546,7 @@ class Step:
         if nfail:
             raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
                                  f"(h limited to {self.search.hmax:.3g} by the periodic box?)")
+        self._halo_geometry(state)
         t0 = time.perf_counter()
         exact = False
         if s.hratio_max > SLACK:       # some h grew past the slack: walk again, exactly
@@ -555,14 +564,18 @@ class Step:
         walk, before the step's lists are built, so they follow the h it finds) gives them
         V = m/rho_std to take the estimator from."""
         new = ~(state.volume > 0.0)
+        if self.act is not None:        # a partial evaluation sets its own particles' only
+            new[np.setdiff1d(np.arange(state.n), self.act - 1)] = False
         if not new.any():
             return
         t0 = time.perf_counter()
-        nfail = self.search.density(state, use_lists=False)
+        nfail = self.search.density(state, use_lists=False, act=self.act)
         if nfail:
             raise RuntimeFailure(f"smoothing length did not converge for {nfail} particles "
                                  "(the standard pass that starts the generalised volumes)")
         state.volume[new] = state.mass[new] / state.rho[new]
+        if self.halo_hook is not None:     # the ghosts' first volumes are their owners'
+            self.halo_hook.refresh(state, ("volume",))
         t["density"] = t.get("density", 0.0) + time.perf_counter() - t0
 
     def _generalised_density(self, state: ParticleState) -> int:
@@ -589,6 +602,13 @@ class Step:
             state.volume[:] = state.mass / k
         self.xv = xv
         return nfail
+
+    def _halo_geometry(self, state: ParticleState) -> None:
+        """Across ranks: the ghosts' new h, rho, Omega (and what the volumes and the integrated
+        density add) from their owners, and the largest h growth of any rank's particles (whether
+        the lists must be walked again is decided for all ranks alike)."""
+        if self.halo_hook is not None:
+            self.search.hratio_max = self.halo_hook.geometry(state, self.search.hratio_max)
 
     def _iad_pass(self, state: ParticleState, t: dict[str, float], exact: bool) -> int:
         if state.has("cij"):     # block steps: the coefficients live in the state (tree order)
@@ -677,7 +697,7 @@ class Step:
             self.search.refit(state, 2.0 * SLACK * float(np.mean(state.h)), TREE_GROW, rebuild=not refit)
             t["tree"] = time.perf_counter() - t0
             self.act = (np.flatnonzero(state.active) + 1).astype(np.int32)
-            if self.continuity:
+            if self.continuity and predicted:     # (block steps' substeps are all predicted)
                 exact = self._continuity_geometry(state, t, sorted_=True)
             else:
                 exact = self._geometry(state, t, sorted_=True)
@@ -694,6 +714,8 @@ class Step:
             nfall = self._kept_geometry(state, t)
         if not predicted and self.eos.barotropic:
             state.u[:] = state.u_pred     # the EOS has set u from rho
+        if self.halo_hook is not None:    # the ghosts' IAD coefficients from their owners
+            self.halo_hook.coefficients(state)
         geo = self.geometry
         if not (self.terms and self.terms[0].sets_rates):
             state.acc[:] = 0.0
@@ -705,6 +727,8 @@ class Step:
             t[key] = t.get(key, 0.0) + time.perf_counter() - t0
         if self.eos.barotropic:
             state.dudt[:] = 0.0   # u is a function of rho: the EOS sets it, nothing integrates it
+        if self.halo_hook is not None:    # what finish reads of the neighbours' rates
+            self.halo_hook.accelerations(state)
         for term in self.terms:   # what a term derives from the total acceleration
             t0 = time.perf_counter()
             term.finish(state, geo, t)

@@ -1,0 +1,355 @@
+"""A run across MPI ranks: the same run loop (:class:`pysph_iad.run.driver.Run`), each rank
+holding the particles of its stretch of the Peano-Hilbert curve.
+
+What changes, and where (nothing below this layer knows of ranks but
+:mod:`pysph_iad.parallel`, and the step only of a hook that refreshes its ghosts):
+
+* **the step** (:class:`DistributedStep`): every evaluation attaches the ghosts (the other ranks'
+  particles within reach of this rank's, every field they carry), evaluates the rank's own
+  particles as a partial evaluation (``state.active``), and refreshes the ghosts at the
+  solver's phase seams: h, rho, Omega (and the volumes, the kernel-sum density) after the h
+  solve; the IAD coefficients after the IAD pass; the accelerations before the terms'
+  ``finish`` when the viscosity switch reads them. The reach is the lists' 2 SLACK h times a
+  margin (``HALO_MARGIN``) for the h solve's growth; a solve that grows some h past it is
+  evaluated again with a wider one (the same on every rank). The time step is the minimum
+  over the ranks; the counts of the report are summed.
+* **the decomposition**: rank 0 sets the scene up (or reads the restart) and deals the
+  particles out along the curve; the cut is placed again, by each rank's particles' neighbour
+  counts, whenever the measured work per rank (wall seconds of the evaluation) is imbalanced
+  past ``REBALANCE_THRESHOLD`` (checked every ``REBALANCE_EVERY`` steps), and particles migrate
+  with every field.
+* **outputs**: the conserved sums, the external power and the bounds' counts are reduced;
+  snapshots are gathered on rank 0 and written there by the one writer (the file is the
+  one-rank file: the readers and a restart on any rank count open it as before); the scene's
+  monitor and report read the gathered state; rank 0 prints and writes the csv files.
+* **failures**: a failure on any rank stops every rank with its message
+  (:meth:`pysph_iad.parallel.comm.MPIWorld.sync`), after the last good state is written.
+
+Self-gravity across ranks (its locally essential tree) is not implemented yet: such a run is
+refused by name before any work, as are block time steps (they run on global steps, said so).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from pysph_iad.core.errors import PysphError, RuntimeFailure
+from pysph_iad.core.state import ParticleState
+from pysph_iad.geometry.neighbours import SLACK
+from pysph_iad.io.diagnostics import conserved
+from pysph_iad.io.snapshot import snapshot_name
+from pysph_iad.parallel.comm import RankFailure, Serial
+from pysph_iad.parallel.decompose import REBALANCE_THRESHOLD
+from pysph_iad.parallel.halo import Halo, gather_to_root, rebalance, scatter_from_root, work_imbalance
+from pysph_iad.run.driver import Run
+from pysph_iad.timestepping.step import ForceReport, Step
+
+#: the ghosts' reach over the lists' 2 SLACK h: room for the h solve to grow any h by 15%
+#: before the evaluation must be repeated with a wider halo (which it is, on every rank)
+HALO_MARGIN = 1.15
+#: how often (steps) the run measures the ranks' work and cuts the curve again if needed
+REBALANCE_EVERY = 8
+
+_GEOMETRY = ("h", "rho", "omega", "rho_sum", "nneigh", "volume", "volume_x", "iad_fallback")
+
+
+class _Regrow(Exception):
+    """Some rank's h grew past the halo's margin: evaluate again with a wider one."""
+
+
+class DistributedStep:
+    """A :class:`Step` whose evaluations span the ranks (the module doc); every other
+    attribute is the step's own."""
+
+    def __init__(self, step: Step, w: Serial) -> None:
+        if step.term("gravity") is not None:
+            raise PysphError("self-gravity across MPI ranks is not implemented yet (its locally "
+                             "essential tree): run this scene on one rank (without mpirun)")
+        self.inner, self.w = step, w
+        self.halo = Halo(w)
+        self.margin = HALO_MARGIN
+        self.retries = 0
+        self.last_wall = 0.0       # this rank's wall seconds in its last evaluation
+        self.t_comm = 0.0          # seconds in the exchanges since the start
+        self._h0 = np.zeros(0)
+        self._fields: tuple[str, ...] = ()
+        step.halo_hook = self
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    # --- the hook the step calls at its seams ---------------------------------------------
+    def _sync(self, payload: Any = None) -> list[Any]:
+        t0 = time.perf_counter()
+        out = self.w.sync("", payload)
+        self.t_comm += time.perf_counter() - t0
+        return out
+
+    def refresh(self, state: ParticleState, names) -> None:
+        names = tuple(n for n in names if state.has(n))
+        self._sync()
+        t0 = time.perf_counter()
+        self.halo.refresh(state, names)
+        self.t_comm += time.perf_counter() - t0
+
+    def geometry(self, state: ParticleState, hratio: float) -> float:
+        loc = state.active == 1
+        grow = float(np.max(state.h[loc] / self._h0[state.halo_slot[loc]])) if loc.any() else 1.0
+        got = self._sync((hratio, grow))
+        if max(g for _, g in got) > self.margin:
+            raise _Regrow()
+        self.refresh(state, _GEOMETRY)
+        return max(r for r, _ in got)
+
+    def coefficients(self, state: ParticleState) -> None:
+        self.refresh(state, ("cij",))
+
+    def accelerations(self, state: ParticleState) -> None:
+        hydro = self.inner.term("hydro")
+        ghost = state.active == 0
+        if hydro is not None and getattr(hydro, "switched", False):
+            self.refresh(state, ("acc",))
+            state.alpha_loc[ghost] = 0.0     # finish sets the own particles' (below: dt)
+        # the ghosts' rows of the step limit must not be below their owners' values: their
+        # viscous signal is the owner's to count (the per-particle criterion reads mumax)
+        if hydro is not None and getattr(hydro, "mumax", np.zeros(0)).shape == (state.n,):
+            hydro.mumax[ghost] = 0.0
+
+    # --- the evaluation ---------------------------------------------------------------------
+    def compute(self, state: ParticleState, predicted: bool = False, partial: bool = False,
+                refit: bool = False) -> ForceReport:
+        if partial:
+            raise PysphError("block time steps across MPI ranks are not implemented yet")
+        self._sync()          # a rank that failed before its evaluation says so here
+        t_start = time.perf_counter()
+        d = self.inner.domain
+        state.ensure_fields(tuple(self.inner.fields) + ("cij",))
+        keep = state.copy()
+        while True:
+            t0 = time.perf_counter()
+            reach = (2.0 * SLACK * self.margin) * keep.h
+            full = self.halo.attach(keep, reach, d.boxsize, d.periodic, d.ndim)
+            self.t_comm += time.perf_counter() - t0
+            self._h0 = full.h.copy()
+            try:
+                report = self.inner.compute(full, predicted=predicted, partial=True)
+            except _Regrow:
+                self.margin *= 1.5
+                self.retries += 1
+                continue
+            except RankFailure:
+                raise
+            except Exception as exc:     # said at the next collective point every rank meets
+                self.w.sync(str(exc) or type(exc).__name__)
+                raise
+            self._sync()
+            break
+        loc = full.active == 1
+        for name in full.field_names:
+            if name in ("halo_slot", "active"):
+                continue
+            if not state.has(name):
+                state.ensure_fields((name,))
+            setattr(state, name, getattr(full, name)[loc])
+        state.forces_valid = True
+        self.last_wall = time.perf_counter() - t_start
+        return self._report(state, report)
+
+    def _report(self, state: ParticleState, r: ForceReport) -> ForceReport:
+        """The evaluation's report over every rank: dt the smallest (with its criterion),
+        the counts summed, the neighbour counts of every rank's own particles."""
+        s = self.inner.search
+        nn = state.nneigh
+        cap = s.h_cap
+        hmax_hits = int(np.count_nonzero(state.h >= cap * (1.0 - 2.0 * s.h_tol))) if np.isfinite(cap) else 0
+        mine = (r.dt, r.dt_criterion, int(nn.min()) if state.n else 1 << 30,
+                int(nn.max()) if state.n else 0, float(nn.sum()), state.n,
+                np.array([r.n_fallback, s.pairs, hmax_hits,
+                          int(np.count_nonzero(state.omega <= self.inner.omega_min)),
+                          r.iad_min_neigh_hits, r.nb_floor_hits, r.nb_ceiling_hits,
+                          r.eos_clamp_rho, r.eos_clamp_temp, r.eos_clamp_ye], dtype=np.int64))
+        got = self._sync(mine)
+        best = min(got, key=lambda g: g[0])
+        counts = np.sum([g[6] for g in got], axis=0)
+        ntot = sum(g[5] for g in got)
+        return ForceReport(dt=best[0], dt_criterion=best[1], n_fallback=int(counts[0]),
+                           nneigh_min=min(g[2] for g in got), nneigh_max=max(g[3] for g in got),
+                           nneigh_mean=sum(g[4] for g in got) / max(ntot, 1), pairs=int(counts[1]),
+                           timings=r.timings, h_max_hits=int(counts[2]),
+                           omega_min_hits=int(counts[3]), iad_min_neigh_hits=int(counts[4]),
+                           nb_floor_hits=int(counts[5]), nb_ceiling_hits=int(counts[6]),
+                           eos_clamp_rho=int(counts[7]), eos_clamp_temp=int(counts[8]),
+                           eos_clamp_ye=int(counts[9]))
+
+    def energy_rate(self, state: ParticleState) -> float:
+        return float(self.w.allreduce(float(self.inner.energy_rate(state))))
+
+    def advance(self, state: ParticleState, dt: float) -> None:
+        self.inner.advance(state, dt)
+
+    # --- the run's collective helpers ------------------------------------------------------
+    def sums(self, state: ParticleState, open_=None) -> dict[str, float]:
+        """:func:`conserved` over every rank (sums of the per-rank sums; the centre of mass
+        from the summed mass moments)."""
+        c = conserved(state, open_)
+        m = float(state.mass.sum())
+        com = np.array([c["com_x"], c["com_y"], c["com_z"]]) * m
+        keys = ("e_kin", "e_int", "e_pot", "px", "py", "pz", "lx", "ly", "lz")
+        vec = np.array([c[k] for k in keys] + list(com) + [m])
+        tot = self.w.allreduce(vec, "sum")
+        out = {k: float(v) for k, v in zip(keys, tot[:9])}
+        out["e_tot"] = out["e_kin"] + out["e_int"] + out["e_pot"]
+        mtot = tot[12] if tot[12] > 0 else 1.0
+        out.update(com_x=float(tot[9] / mtot), com_y=float(tot[10] / mtot), com_z=float(tot[11] / mtot))
+        return out
+
+    def rebalance(self, state: ParticleState, steps: int) -> ParticleState:
+        """Every REBALANCE_EVERY steps: cut the curve again if the ranks' measured work is
+        imbalanced past REBALANCE_THRESHOLD (particles migrate with every field)."""
+        if steps % REBALANCE_EVERY:
+            return state
+        if work_imbalance(self.w, self.last_wall) <= REBALANCE_THRESHOLD:
+            return state
+        self.rebalances = getattr(self, "rebalances", 0) + 1
+        return rebalance(self.w, state, state.nneigh.astype(np.float64) + 1.0, self.inner.domain)
+
+
+class _Quiet:
+    """The csv writers of the ranks other than 0: they write nothing."""
+
+    def append(self, *args: Any, **kw: Any) -> None:
+        return None
+
+    def write_row(self, *args: Any, **kw: Any) -> None:
+        return None
+
+
+class DistributedRun(Run):
+    """:class:`Run` across the ranks of ``w`` (the module doc): the same loop, its collective
+    points filled in."""
+
+    def __init__(self, cfg, w: Serial, output_dir=None, quiet: bool = False,
+                 check_memory: bool = True, allow_changes: bool = False) -> None:
+        super().__init__(cfg, output_dir, quiet or w.rank != 0, check_memory, allow_changes)
+        self.w = w
+        if self.individual:
+            self.individual = False
+            self.fallback_note = (f"block time steps across MPI ranks are not implemented yet: "
+                                  f"the {w.size} ranks run on global steps")
+        self.step = DistributedStep(self.step, w)
+
+    # --- the start ---------------------------------------------------------------------
+    def _from_root(self, make) -> Any:
+        """``make()`` on rank 0; its failure raised on every rank (no rank left waiting)."""
+        err, out = "", None
+        if self.w.rank == 0:
+            try:
+                out = make()
+            except PysphError as exc:
+                err = str(exc)
+        err = self.w.bcast(err)
+        if err:
+            raise PysphError(err)
+        return out
+
+    def _empty_like(self, state: ParticleState | None) -> ParticleState:
+        like = self.w.bcast(None if state is None else
+                            (state.subset(np.zeros(0, dtype=np.int64)).arrays(),
+                             (state.time, state.step, state.dt, state.forces_valid)))
+        if self.w.rank == 0:
+            return state
+        arrays, (t, k, dt, fv) = like
+        return ParticleState(time=t, step=k, dt=dt, forces_valid=fv, **arrays)
+
+    def _set_up(self) -> ParticleState:
+        return self._empty_like(self._from_root(super()._set_up))
+
+    def _read_restart(self, restart, fields):
+        got = self._from_root(lambda: super(DistributedRun, self)._read_restart(restart, fields))
+        meta = self.w.bcast(got[1] if got is not None else None)
+        return self._empty_like(got[0] if got is not None else None), meta
+
+    def _distribute(self, state: ParticleState) -> ParticleState:
+        w = self.w
+        n = w.bcast(state.n)
+        if n < w.size:
+            raise PysphError(f"{w.size} MPI ranks for {n} particles: each rank needs at least one "
+                             f"particle (run on at most {n} ranks)")
+        local = scatter_from_root(w, state, self.step.inner.domain)
+        counts = w.allgather(local.n)
+        self.log(f"{w.size} MPI ranks: {n} particles cut along the Peano-Hilbert curve, "
+                 f"{min(counts)} to {max(counts)} per rank")
+        return local
+
+    # --- the outputs -------------------------------------------------------------------
+    def _series(self, restart_step):
+        if self.w.rank == 0:
+            return super()._series(restart_step)
+        return _Quiet(), _Quiet()
+
+    def _monitor(self, monitor, state: ParticleState) -> None:
+        if not self.scene.monitor_columns:
+            return
+        full = gather_to_root(self.w, state)
+        if self.w.rank == 0:
+            monitor.append(full)
+
+    def write(self, state: ParticleState, index: int, name=None):
+        full = gather_to_root(self.w, state)
+        if self.w.rank == 0:
+            path = super().write(full, index, name)
+        else:
+            path = name or snapshot_name(self.outdir, self.cfg.output.prefix, index)
+            self.snapshots.append(path)
+            if name is None:
+                self.written_step = state.step
+        self.w.barrier()        # the file is complete before any rank goes on
+        return path
+
+    def _finish(self, state: ParticleState, t_end: float):
+        full = gather_to_root(self.w, state)
+        result = super()._finish(full, t_end) if self.w.rank == 0 else None
+        return self.w.bcast(result)
+
+    # --- the collective figures ----------------------------------------------------------
+    def _sums(self, state: ParticleState, open_=None):
+        return self.step.sums(state, open_)
+
+    def _agree(self, bad: str) -> str:
+        try:
+            got = self.w.sync("", bad)
+        except RankFailure as exc:
+            return str(exc)
+        return next((f"rank {r}: {b}" for r, b in enumerate(got) if b), "")
+
+    def _max(self, values: np.ndarray) -> float:
+        return float(self.w.allreduce(float(values.max()) if values.size else -np.inf, "max"))
+
+    def _total(self, n: int) -> int:
+        return int(self.w.allreduce(int(n)))
+
+    def _rebalance(self, state: ParticleState, steps: int) -> ParticleState:
+        return self.step.rebalance(state, steps)
+
+    def fail(self, state, index, why, kind=RuntimeFailure):
+        exc = sys.exc_info()[1]
+        if isinstance(exc, RuntimeFailure) and not isinstance(exc, RankFailure):
+            try:                    # a failure of this rank alone: every rank hears of it
+                self.w.sync(why)
+            except RankFailure as got:
+                why = str(got)
+        super().fail(state, index, why, kind)
+
+
+def threads_per_rank(threads: int) -> int:
+    """The OpenMP threads of each rank: as asked (``--threads``, &run threads, OMP_NUM_THREADS),
+    else the node's cores shared among the ranks the launcher put on it (Open MPI's
+    OMPI_COMM_WORLD_LOCAL_SIZE), so that R ranks on a node do not start R x cores threads."""
+    import os
+    if threads or os.environ.get("OMP_NUM_THREADS"):
+        return threads
+    local = os.environ.get("OMPI_COMM_WORLD_LOCAL_SIZE") or os.environ.get("MPI_LOCALNRANKS") or "1"
+    return max(1, (os.cpu_count() or 1) // max(1, int(local) if local.isdigit() else 1))
