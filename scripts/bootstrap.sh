@@ -6,6 +6,8 @@
 #   bash scripts/bootstrap.sh bench        set up, then the step benchmark (quick)
 #   bash scripts/bootstrap.sh docs         set up with the docs extra, then build the documentation
 #                                          (docs/_build/html; every warning an error: what CI runs)
+#   bash scripts/bootstrap.sh mpi          set up with the MPI extra (mpi4py, Open MPI's wheel: mpirun
+#                                          in .venv/bin), then the default scene on 2 ranks
 #   bash scripts/bootstrap.sh setup        set up only
 # Set-up: Debian's gfortran through apt-get when it is missing, a virtual environment in
 # .venv, the build tools, and an editable install of the package (meson-python compiles the
@@ -39,6 +41,7 @@ export PATH="$PWD/.venv/bin:$PATH"   # meson-python's editable rebuilds need mes
 "$VPY" -m pip install -q --disable-pip-version-check "meson-python>=0.15" "meson>=1.1" ninja "numpy>=1.26"
 extras="test"
 [ "$action" = docs ] && extras="test,docs"
+[ "$action" = mpi ] && extras="test,mpi"
 "$VPY" -m pip install -q --disable-pip-version-check --no-build-isolation -e ".[$extras]"
 "$VPY" -c "import pysph_iad._core" || { echo "bootstrap: the extension does not import" >&2; exit 1; }
 
@@ -48,6 +51,8 @@ case "$action" in
   validation) exec "$VPY" -m pytest -q -m validation "$@" ;;
   sedov) exec "$VPY" -m pysph_iad inputs/sedov.nml "$@" ;;
   bench) exec "$VPY" benchmarks/bench_step.py --quick "$@" ;;
+  mpi) [ "$(id -u)" -eq 0 ] && export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+       exec "$PWD/.venv/bin/mpirun" -n 2 --oversubscribe "$VPY" -m pysph_iad inputs/sedov.nml "$@" ;;
   docs) exec "$VPY" -m sphinx -W --keep-going -b html docs docs/_build/html "$@" ;;
-  *) echo "bootstrap: unknown action '$action' (test, sedov, validation, bench, docs, setup)" >&2; exit 2 ;;
+  *) echo "bootstrap: unknown action '$action' (test, sedov, validation, bench, docs, mpi, setup)" >&2; exit 2 ;;
 esac

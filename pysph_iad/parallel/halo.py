@@ -216,6 +216,20 @@ class Halo:
                 arrays[k][rows] = got[r][k]
             start += cnt
 
+    def refresh_array(self, state: ParticleState, values: np.ndarray) -> None:
+        """``refresh`` for a per-particle array in the state's current row order."""
+        w = self.w
+        where = np.empty(state.n, dtype=np.int64)
+        where[state.halo_slot] = np.arange(state.n)
+        parts = [np.ascontiguousarray(values[where[idx]]) for idx in self.send]
+        self.bytes_sent += int(sum(p.nbytes for p in parts))
+        got = w.alltoall(parts)
+        start = self.nlocal
+        for r in self._order[1:]:
+            cnt = self.recv[r]
+            values[where[start:start + cnt]] = got[r]
+            start += cnt
+
     @property
     def nghost(self) -> int:
         return int(sum(c for r, c in enumerate(self.recv) if r != self.w.rank))

@@ -151,16 +151,19 @@ class Gravity:
     def correction(self, pos: np.ndarray, mass: np.ndarray, h: np.ndarray, rho: np.ndarray,
                    omega: np.ndarray, noff: np.ndarray, nnb: np.ndarray,
                    nlist: np.ndarray, zmask: np.ndarray | None = None,
-                   amask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                   amask: np.ndarray | None = None,
+                   zeta: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The adaptive-softening correction acceleration (N, 3) and zeta (N,), from the SPH
         neighbour lists (NeighbourSearch.noff, nnb, nlist: exact symmetric lists, same particle
         order), rho and Omega; requires h = eta (m/rho)^(1/3) as the density pass solves.
         ``amask`` (N,): the acceleration only where amask /= 0, ``zmask``: zeta only where
         zmask /= 0 (it must hold every neighbour of an amask particle, with fresh lists; block
-        time steps: the active particles and their halo); the other entries are 0."""
+        time steps: the active particles and their halo); the other entries are 0. ``zeta``
+        (N,): the values the particles outside zmask hold (a run across ranks: the ghosts',
+        from their owners), else 0; it is filled in place and returned."""
         pos = np.ascontiguousarray(pos, dtype=np.float64)
         acc = np.zeros_like(pos)
-        zeta = np.zeros(pos.shape[0])
+        zeta = np.zeros(pos.shape[0]) if zeta is None else zeta
         n = pos.shape[0]
         if n:
             _core.gravity_correction(pos.T, mass, h, rho, omega, noff, nnb, nlist, self.kernel.table,

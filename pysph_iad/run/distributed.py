@@ -25,8 +25,12 @@ What changes, and where (nothing below this layer knows of ranks but
 * **failures**: a failure on any rank stops every rank with its message
   (:meth:`pysph_iad.parallel.comm.MPIWorld.sync`), after the last good state is written.
 
-Self-gravity across ranks (its locally essential tree) is not implemented yet: such a run is
-refused by name before any work, as are block time steps (they run on global steps, said so).
+* **self-gravity**: the tree part through the locally essential tree
+  (:mod:`pysph_iad.parallel.gravity`), the softening correction with its zeta refreshed on the
+  ghosts.
+
+Block time steps across ranks are not implemented yet: such a run goes on global steps, and
+says so.
 """
 from __future__ import annotations
 
@@ -43,6 +47,7 @@ from pysph_iad.io.diagnostics import conserved
 from pysph_iad.io.snapshot import snapshot_name
 from pysph_iad.parallel.comm import RankFailure, Serial
 from pysph_iad.parallel.decompose import REBALANCE_THRESHOLD
+from pysph_iad.parallel.gravity import DistributedGravity
 from pysph_iad.parallel.halo import Halo, gather_to_root, rebalance, scatter_from_root, work_imbalance
 from pysph_iad.run.driver import Run
 from pysph_iad.timestepping.step import ForceReport, Step
@@ -65,15 +70,22 @@ class DistributedStep:
     attribute is the step's own."""
 
     def __init__(self, step: Step, w: Serial) -> None:
-        if step.term("gravity") is not None:
-            raise PysphError("self-gravity across MPI ranks is not implemented yet (its locally "
-                             "essential tree): run this scene on one rank (without mpirun)")
+        if step.term("gravity") is not None:     # its tree part through the LET
+            step = step.with_terms([DistributedGravity.from_term(t, w) if t.name == "gravity" else t
+                                    for t in step.terms])
         self.inner, self.w = step, w
         self.halo = Halo(w)
         self.margin = HALO_MARGIN
         self.retries = 0
-        self.last_wall = 0.0       # this rank's wall seconds in its last evaluation
-        self.t_comm = 0.0          # seconds in the exchanges since the start
+        self.last_work = 0.0       # this rank's seconds of work in its last evaluation (its wall
+        #                            there less what it spent in the exchanges and waiting)
+        self.t_comm = 0.0          # seconds in the exchanges (and waiting at them) since the start
+        self.t_eval = 0.0          # seconds in the evaluations since the start
+        self.evaluations = 0
+        self.ghosts = 0            # ghosts attached, summed over the evaluations
+        self.bytes = 0             # bytes this rank sent, summed over the evaluations
+        self.work_imbalance: list[float] = []    # measured at each rebalance check
+        self.rebalances = 0
         self._h0 = np.zeros(0)
         self._fields: tuple[str, ...] = ()
         step.halo_hook = self
@@ -93,6 +105,12 @@ class DistributedStep:
         self._sync()
         t0 = time.perf_counter()
         self.halo.refresh(state, names)
+        self.t_comm += time.perf_counter() - t0
+
+    def refresh_array(self, state: ParticleState, values: np.ndarray) -> None:
+        self._sync()
+        t0 = time.perf_counter()
+        self.halo.refresh_array(state, values)
         self.t_comm += time.perf_counter() - t0
 
     def geometry(self, state: ParticleState, hratio: float) -> float:
@@ -123,8 +141,9 @@ class DistributedStep:
                 refit: bool = False) -> ForceReport:
         if partial:
             raise PysphError("block time steps across MPI ranks are not implemented yet")
-        self._sync()          # a rank that failed before its evaluation says so here
         t_start = time.perf_counter()
+        comm0 = self.t_comm
+        self._sync()          # a rank that failed before its evaluation says so here
         d = self.inner.domain
         state.ensure_fields(tuple(self.inner.fields) + ("cij",))
         keep = state.copy()
@@ -155,8 +174,15 @@ class DistributedStep:
                 state.ensure_fields((name,))
             setattr(state, name, getattr(full, name)[loc])
         state.forces_valid = True
-        self.last_wall = time.perf_counter() - t_start
-        return self._report(state, report)
+        out = self._report(state, report)
+        wall = time.perf_counter() - t_start
+        self.last_work = wall - (self.t_comm - comm0)
+        self.t_eval += wall
+        self.evaluations += 1
+        self.ghosts += self.halo.nghost
+        grav = self.inner.term("gravity")
+        self.bytes += self.halo.bytes_sent + int(getattr(grav, "bytes_sent", 0))
+        return out
 
     def _report(self, state: ParticleState, r: ForceReport) -> ForceReport:
         """The evaluation's report over every rank: dt the smallest (with its criterion),
@@ -211,9 +237,11 @@ class DistributedStep:
         imbalanced past REBALANCE_THRESHOLD (particles migrate with every field)."""
         if steps % REBALANCE_EVERY:
             return state
-        if work_imbalance(self.w, self.last_wall) <= REBALANCE_THRESHOLD:
+        imb = work_imbalance(self.w, self.last_work)
+        self.work_imbalance.append(imb)
+        if imb <= REBALANCE_THRESHOLD:
             return state
-        self.rebalances = getattr(self, "rebalances", 0) + 1
+        self.rebalances += 1
         return rebalance(self.w, state, state.nneigh.astype(np.float64) + 1.0, self.inner.domain)
 
 
@@ -240,6 +268,38 @@ class DistributedRun(Run):
             self.fallback_note = (f"block time steps across MPI ranks are not implemented yet: "
                                   f"the {w.size} ranks run on global steps")
         self.step = DistributedStep(self.step, w)
+
+    def execute(self, restart=None, max_steps=None):
+        result = super().execute(restart, max_steps)
+        self.rank_report(result)
+        return result
+
+    def rank_report(self, result) -> dict:
+        """Per-rank figures of the run (rank 0 prints them and writes ``ranks.json`` in the
+        output folder): evaluations' seconds, the exchanges' share, the measured imbalance,
+        ghosts and bytes per evaluation."""
+        st = self.step
+        ev = max(st.evaluations, 1)
+        mine = {"rank": self.w.rank, "particles": result.state.n, "t_eval": st.t_eval,
+                "t_comm": st.t_comm, "ghosts_per_eval": st.ghosts / ev,
+                "bytes_per_eval": st.bytes / ev, "evaluations": st.evaluations}
+        ranks = self.w.allgather(mine)
+        work = np.array([r["t_eval"] - r["t_comm"] for r in ranks])
+        out = {"ranks": ranks, "nranks": self.w.size, "steps": result.steps, "wall": result.wall,
+               "comm_share_max": max(r["t_comm"] / r["t_eval"] for r in ranks if r["t_eval"] > 0),
+               "imbalance": float(work.max() / work.mean() - 1.0) if work.mean() > 0 else 0.0,
+               "rebalances": st.rebalances, "halo_retries": st.retries,
+               "imbalance_checks": st.work_imbalance}
+        if self.w.rank == 0:
+            import json
+            (self.outdir / "ranks.json").write_text(json.dumps(out, indent=1) + "\n")
+            self.log(f"ranks: {self.w.size}; exchanges {100 * out['comm_share_max']:.1f}% of the "
+                     f"evaluations' wall (the largest rank's share); work imbalance "
+                     f"{100 * out['imbalance']:.1f}%; ghosts per rank "
+                     f"{np.mean([r['ghosts_per_eval'] for r in ranks]):.0f}; "
+                     f"{np.mean([r['bytes_per_eval'] for r in ranks]) / 1e6:.2f} MB sent per rank "
+                     f"per evaluation; {st.rebalances} rebalances")
+        return out
 
     # --- the start ---------------------------------------------------------------------
     def _from_root(self, make) -> Any:

@@ -341,7 +341,8 @@ class Step:
     def geometry(self) -> Geometry:
         return Geometry(self.kernel, self.domain, self.search, self.cij, self.gradient.id,
                         self.volume, self.xv if self.volume is not None else None, self.act,
-                        self.geo_act, self.continuity, filter_lists=self._filter_pending)
+                        self.geo_act, self.continuity, filter_lists=self._filter_pending,
+                        halo=self.halo_hook)
 
     @property
     def fused_tau(self) -> bool:

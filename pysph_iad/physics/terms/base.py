@@ -75,6 +75,10 @@ class Geometry:
     #: in the h solve, ``Step.fused_tau``, so no IAD pass shrank them): the first term, one
     #: with ``filters_lists``, shrinks them in its pair loop and sets this False
     filter_lists: bool = False
+    #: a run across ranks: the ghosts' refresher (``refresh_array(state, a)`` sets the ghost
+    #: rows of a per-particle array from their owners'), for a term that sums over the
+    #: neighbours a quantity it has just computed for its own particles; None on one rank
+    halo: "object | None" = None
 
     def continuity_x(self, state) -> np.ndarray:
         """The continuity form's pair weights X (``Step.continuity_x``): m/rho with standard

@@ -62,10 +62,23 @@ class SelfGravity(Term):
         if self.correction and geo.continuity:
             state.acc += self._continuity_correction(state, geo)
         elif self.correction:
-            s = geo.search
-            state.acc += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
-                                                 state.omega, s.noff, s.nnb, s.nlist)[0]
+            state.acc += self._correction(state, geo, None, None)
         state.phi[:] = g.phi
+
+    def _correction(self, state: ParticleState, geo: Geometry, zmask: np.ndarray | None,
+                    amask: np.ndarray | None) -> np.ndarray:
+        """Price & Monaghan's acceleration (zeros outside amask). Across ranks (``geo.halo``)
+        zeta is summed for the rank's own particles first and the ghosts' taken from their
+        owners before the acceleration reads them (two passes of the one routine)."""
+        s = geo.search
+        args = (state.pos, state.mass, state.h, state.rho, state.omega, s.noff, s.nnb, s.nlist)
+        if geo.halo is None:
+            return self.gravity.correction(*args, zmask=zmask, amask=amask)[0]
+        n = state.n
+        _, zeta = self.gravity.correction(*args, zmask=zmask, amask=np.zeros(n, dtype=np.int32))
+        geo.halo.refresh_array(state, zeta)
+        return self.gravity.correction(*args, zmask=np.zeros(n, dtype=np.int32), amask=amask,
+                                       zeta=zeta)[0]
 
     def _continuity_correction(self, state: ParticleState, geo: Geometry) -> np.ndarray:
         """The softening's rho dependence with an integrated rho (module doc): zeta from the
@@ -79,6 +92,8 @@ class SelfGravity(Term):
                                           s.noff, s.nnb, s.nlist, zmask=zmask,
                                           amask=np.zeros(n, dtype=np.int32))
         zeta[state.h >= s.hmax] = 0.0          # h held at its bound does not follow rho
+        if geo.halo is not None:               # across ranks: the ghosts' zeta, their owners'
+            geo.halo.refresh_array(state, zeta)
         if geo.extra_drhodt is not None:
             # the diffusion's and the relaxation's drho change E_pot by sum (G/2) m zeta drho
             # with no force to pay for it: each particle's u gives it back (energy exact)
@@ -108,9 +123,6 @@ class SelfGravity(Term):
         if self.correction and geo.continuity:
             state.acc[a] += self._continuity_correction(state, geo)[a]
         elif self.correction:
-            s = geo.search
             zmask = mask if geo.geo_act is None else _mask(n, geo.geo_act)
-            state.acc[a] += self.gravity.correction(state.pos, state.mass, state.h, state.rho,
-                                                    state.omega, s.noff, s.nnb, s.nlist,
-                                                    zmask=zmask, amask=mask)[0][a]
+            state.acc[a] += self._correction(state, geo, zmask, mask)[a]
         state.phi[a] = g.phi[a]
