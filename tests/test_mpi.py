@@ -102,6 +102,19 @@ def test_sedov_same_particles_on_any_rank_count(one_rank: Path, ranks: int, tmp_
     for snap in ("snapshot_0001.hdf5", "snapshot_0002.hdf5"):
         drho, dpos = _same(one_rank / "out" / snap, tmp_path / "out" / snap)
         assert drho < 1e-8 and dpos < 1e-9, (snap, drho, dpos)
+    # the file the ranks wrote in turn is the one-rank file: the same datasets, header and
+    # restart data, and the readers open it
+    import h5py
+    with h5py.File(one_rank / "out" / "snapshot_0002.hdf5") as f1, \
+            h5py.File(tmp_path / "out" / "snapshot_0002.hdf5") as f2:
+        assert sorted(f1["PartType0"]) == sorted(f2["PartType0"])
+        for key in ("NumPart_ThisFile", "BoxSize", "BoxOrigin", "Time"):
+            assert np.array_equal(f1["Header"].attrs[key], f2["Header"].attrs[key]), key
+        assert dict(f1["Restart"].attrs)["Step"] == dict(f2["Restart"].attrs)["Step"]
+    if ranks == 2:
+        import swiftsimio
+        data = swiftsimio.load(str(tmp_path / "out" / "snapshot_0002.hdf5"))
+        assert data.gas.densities.shape == (4096,)
     serial = (one_rank / "out" / "diagnostics.csv").read_text().splitlines()
     split = (tmp_path / "out" / "diagnostics.csv").read_text().splitlines()
     assert len(serial) == len(split)          # the same steps, each row written once

@@ -87,12 +87,18 @@ def _from_attr(value: Any) -> object:
 def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: int, box_lo: Any,
                    box_hi: Any, periodic: Any, namelist_text: str = "",
                    parameters: dict[str, str] | None = None,
-                   meta: dict[str, object] | None = None) -> Path:
+                   meta: dict[str, object] | None = None, turns: Any = None) -> Path:
     """Write ``state`` to ``path`` atomically; return the final path.
 
     The file is built under a temporary name in the same directory (same filesystem, so
     ``os.replace`` is atomic), fsynced, then renamed over ``path``: readers and restarts only
     ever see a complete old or a complete new snapshot, whatever happens mid-write.
+
+    ``turns`` (a run across ranks: an object with ``rank``, ``size``, ``allgather``,
+    ``bcast`` and ``barrier``, :mod:`pysph_iad.parallel.comm`): every rank calls this with its
+    own particles; rank 0 creates the one file with the whole header and datasets of the
+    total size, then the ranks write their rows in turn (rank order), and rank 0 renames it:
+    the same file a one-rank run writes, no rank holding more than its own particles.
     """
     final = Path(path)
     if ndim not in (2, 3):
@@ -105,6 +111,7 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
     if clash:
         raise ValueError(f"snapshot meta keys {sorted(clash)} are reserved for /Restart")
     n = state.n
+    many = turns is not None and turns.size > 1
     arrays: dict[str, np.ndarray] = {}
     for attr in state.field_names:
         spec = field_spec(attr)
@@ -118,7 +125,16 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
     # Coordinates for the readers: relative to the origin of a box that holds every particle
     # (yt, swiftsimio and pynbody take the domain to be [0, BoxSize)); the code's own, exact
     # values go to CodeCoordinates, which our reader takes: a restart stays bit-exact.
-    origin, size = _reader_box(state.pos if n else np.zeros((0, 3)), lo, hi, per, ndim)
+    if many:       # the box of every rank's particles, the rows before this rank's
+        ext = turns.allgather((n, state.pos.min(axis=0) if n else None,
+                               state.pos.max(axis=0) if n else None))
+        offset = int(sum(e[0] for e in ext[:turns.rank]))
+        n_file = int(sum(e[0] for e in ext))
+        ends = [e[j] for e in ext if e[0] for j in (1, 2)]
+        origin, size = _reader_box(np.array(ends) if ends else np.zeros((0, 3)), lo, hi, per, ndim)
+    else:
+        offset, n_file = 0, n
+        origin, size = _reader_box(state.pos if n else np.zeros((0, 3)), lo, hi, per, ndim)
     code_pos = arrays["Coordinates"]
     shifted = code_pos - origin
     for k in range(ndim):
@@ -130,71 +146,16 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
         shifted[:, 2] = 0.0
 
     # Leading dot + pid suffix: never matches the snapshot pattern, never collides between runs.
-    tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+    tmp = final.with_name(f".{final.name}.tmp-{turns.bcast(os.getpid()) if many else os.getpid()}")
+    if many:
+        return _write_in_turn(turns, tmp, final, arrays, shifted, code_pos, offset, n_file,
+                              lambda f: _write_file(f, state, n_file, size, origin, lo, hi, per, ndim,
+                                                    extra, meta, parameters, namelist_text,
+                                                    {k: (v.dtype, v.shape[1:]) for k, v in arrays.items()}))
     try:
         with h5py.File(tmp, "w") as f:
-            hdr = f.create_group("Header")
-            counts = np.zeros(6, dtype=np.uint64)
-            counts[0] = n
-            hdr.attrs["NumPart_ThisFile"] = counts
-            hdr.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)  # GADGET low word
-            hdr.attrs["NumPart_Total_HighWord"] = (counts >> np.uint64(32)).astype(np.uint32)
-            hdr.attrs["MassTable"] = np.zeros(6, dtype=np.float64)  # masses are per particle
-            hdr.attrs["Time"] = np.array([state.time], dtype=np.float64)   # SWIFT: 1-element
-            hdr.attrs["Redshift"] = np.array([0.0])
-            hdr.attrs["Scale-factor"] = np.array([1.0])
-            hdr.attrs["BoxSize"] = size
-            hdr.attrs["NumFilesPerSnapshot"] = np.array([1], dtype=np.int32)
-            hdr.attrs["ThisFile"] = np.array([0], dtype=np.int32)
-            hdr.attrs["Dimension"] = np.array([ndim], dtype=np.int32)
-            hdr.attrs["Flag_Entropy_ICs"] = np.array([0], dtype=np.int32)
-            hdr.attrs["OutputType"] = np.bytes_("FullVolume")
-            hdr.attrs["BoxOrigin"] = origin        # Coordinates = CodeCoordinates - BoxOrigin
-            hdr.attrs["BoxLow"] = lo               # the code's box (&domain box_lo, box_hi)
-            hdr.attrs["BoxHigh"] = hi
-            hdr.attrs["Periodic"] = per
-            # yt picks its SWIFT frontend (the one that reads /Units) by Code == b"SWIFT", and
-            # reads it as bytes: the layout is SWIFT's; the program that wrote it is Producer.
-            hdr.attrs["Code"] = np.bytes_("SWIFT")
-            hdr.attrs["Producer"] = np.bytes_("pysph_iad")
-            hdr.attrs["CodeVersion"] = np.bytes_(__version__)
-            for grp in ("Units", "InternalCodeUnits"):
-                units = f.create_group(grp)
-                for key in _UNITS:
-                    units.attrs[key] = np.array([1.0])
-            f.create_group("Policy").attrs["cosmological integration"] = np.array([0], np.int32)
-            cosmo = f.create_group("Cosmology")
-            cosmo.attrs["Cosmological run"] = np.array([0], dtype=np.int32)
-            cosmo.attrs["Scale-factor"] = np.array([1.0])
-            cosmo.attrs["Redshift"] = np.array([0.0])
-            f.create_group("HydroScheme").attrs["Scheme"] = np.bytes_(
-                f"pysph_iad {(meta or {}).get('Method', (meta or {}).get('Scheme', ''))}".strip())
-            f.create_group("SubgridScheme")
-            gas = f.create_group("PartType0")
-            for name, arr in arrays.items():
-                spec = by_dataset(name)
-                ds = gas.create_dataset(name, data=shifted if name == "Coordinates" else arr)
-                _unit_attrs(ds, spec.dims, spec.doc)
-                for alias in spec.aliases:
-                    gas[alias] = ds                 # hard link: the same data, a second name
-            if n or "Coordinates" in arrays:
-                ds = gas.create_dataset("CodeCoordinates", data=code_pos)
-                _unit_attrs(ds, field_spec("pos").dims,
-                            "coordinates exactly as the code holds them (Coordinates + BoxOrigin, "
-                            "unrounded)")
-            par = f.create_group("Parameters")
-            for key, val in (parameters or {}).items():
-                par.attrs[key] = str(val)
-            # what yt's SWIFT frontend asks for (one flag for the box)
-            par.attrs[next(iter(_READER_PARAMETERS))] = str(int(bool(per[:ndim].all())))
-            rst = f.create_group("Restart")
-            rst.attrs["Step"] = np.int64(state.step)
-            rst.attrs["Time"] = np.float64(state.time)
-            rst.attrs["Dt"] = np.float64(state.dt)
-            rst.attrs["ForcesValid"] = np.bool_(state.forces_valid)
-            rst.attrs["NamelistText"] = namelist_text  # vlen string: no 64 KiB attribute limit
-            for key, val in extra.items():
-                rst.attrs[key] = val
+            _write_file(f, state, n, size, origin, lo, hi, per, ndim, extra, meta, parameters,
+                        namelist_text, None, arrays, shifted, code_pos)
         # h5py's close only hands the data to the OS; fsync so the rename cannot reach the disk
         # before the contents do (else a power cut could leave an empty file under `final`).
         with open(tmp, "rb+") as fh:
@@ -206,6 +167,110 @@ def write_snapshot(path: str | os.PathLike[str], state: ParticleState, *, ndim: 
     _fsync_dir(final.parent)
     return final
 
+
+def _write_file(f: h5py.File, state: ParticleState, n: int, size: np.ndarray, origin: np.ndarray,
+                lo: np.ndarray, hi: np.ndarray, per: np.ndarray, ndim: int, extra: dict,
+                meta: dict | None, parameters: dict | None, namelist_text: str,
+                shapes: dict | None, arrays: dict | None = None, shifted: np.ndarray | None = None,
+                code_pos: np.ndarray | None = None) -> None:
+    """The whole file: header, units, parameters, restart data and the datasets of ``n``
+    particles, filled from ``arrays`` (one rank), or created empty with ``shapes`` (name ->
+    (dtype, per-particle shape)) for the ranks to fill in turn."""
+    def dataset(gas: h5py.Group, name: str, data: np.ndarray | None) -> h5py.Dataset:
+        if shapes is None:
+            return gas.create_dataset(name, data=data)
+        dt, shp = shapes["Coordinates" if name == "CodeCoordinates" else name]
+        return gas.create_dataset(name, shape=(n, *shp), dtype=dt)
+
+    hdr = f.create_group("Header")
+    counts = np.zeros(6, dtype=np.uint64)
+    counts[0] = n
+    hdr.attrs["NumPart_ThisFile"] = counts
+    hdr.attrs["NumPart_Total"] = (counts & 0xFFFFFFFF).astype(np.uint32)  # GADGET low word
+    hdr.attrs["NumPart_Total_HighWord"] = (counts >> np.uint64(32)).astype(np.uint32)
+    hdr.attrs["MassTable"] = np.zeros(6, dtype=np.float64)  # masses are per particle
+    hdr.attrs["Time"] = np.array([state.time], dtype=np.float64)   # SWIFT: 1-element
+    hdr.attrs["Redshift"] = np.array([0.0])
+    hdr.attrs["Scale-factor"] = np.array([1.0])
+    hdr.attrs["BoxSize"] = size
+    hdr.attrs["NumFilesPerSnapshot"] = np.array([1], dtype=np.int32)
+    hdr.attrs["ThisFile"] = np.array([0], dtype=np.int32)
+    hdr.attrs["Dimension"] = np.array([ndim], dtype=np.int32)
+    hdr.attrs["Flag_Entropy_ICs"] = np.array([0], dtype=np.int32)
+    hdr.attrs["OutputType"] = np.bytes_("FullVolume")
+    hdr.attrs["BoxOrigin"] = origin        # Coordinates = CodeCoordinates - BoxOrigin
+    hdr.attrs["BoxLow"] = lo               # the code's box (&domain box_lo, box_hi)
+    hdr.attrs["BoxHigh"] = hi
+    hdr.attrs["Periodic"] = per
+    # yt picks its SWIFT frontend (the one that reads /Units) by Code == b"SWIFT", and
+    # reads it as bytes: the layout is SWIFT's; the program that wrote it is Producer.
+    hdr.attrs["Code"] = np.bytes_("SWIFT")
+    hdr.attrs["Producer"] = np.bytes_("pysph_iad")
+    hdr.attrs["CodeVersion"] = np.bytes_(__version__)
+    for grp in ("Units", "InternalCodeUnits"):
+        units = f.create_group(grp)
+        for key in _UNITS:
+            units.attrs[key] = np.array([1.0])
+    f.create_group("Policy").attrs["cosmological integration"] = np.array([0], np.int32)
+    cosmo = f.create_group("Cosmology")
+    cosmo.attrs["Cosmological run"] = np.array([0], dtype=np.int32)
+    cosmo.attrs["Scale-factor"] = np.array([1.0])
+    cosmo.attrs["Redshift"] = np.array([0.0])
+    f.create_group("HydroScheme").attrs["Scheme"] = np.bytes_(
+        f"pysph_iad {(meta or {}).get('Method', (meta or {}).get('Scheme', ''))}".strip())
+    f.create_group("SubgridScheme")
+    gas = f.create_group("PartType0")
+    for name in (shapes if shapes is not None else arrays):
+        arr = arrays[name] if arrays is not None else None
+        spec = by_dataset(name)
+        ds = dataset(gas, name, shifted if name == "Coordinates" else arr)
+        _unit_attrs(ds, spec.dims, spec.doc)
+        for alias in spec.aliases:
+            gas[alias] = ds                 # hard link: the same data, a second name
+    if n or "Coordinates" in (shapes if shapes is not None else arrays):
+        ds = dataset(gas, "CodeCoordinates", code_pos)
+        _unit_attrs(ds, field_spec("pos").dims,
+                    "coordinates exactly as the code holds them (Coordinates + BoxOrigin, "
+                    "unrounded)")
+    par = f.create_group("Parameters")
+    for key, val in (parameters or {}).items():
+        par.attrs[key] = str(val)
+    # what yt's SWIFT frontend asks for (one flag for the box)
+    par.attrs[next(iter(_READER_PARAMETERS))] = str(int(bool(per[:ndim].all())))
+    rst = f.create_group("Restart")
+    rst.attrs["Step"] = np.int64(state.step)
+    rst.attrs["Time"] = np.float64(state.time)
+    rst.attrs["Dt"] = np.float64(state.dt)
+    rst.attrs["ForcesValid"] = np.bool_(state.forces_valid)
+    rst.attrs["NamelistText"] = namelist_text  # vlen string: no 64 KiB attribute limit
+    for key, val in extra.items():
+        rst.attrs[key] = val
+
+
+def _write_in_turn(turns: Any, tmp: Path, final: Path, arrays: dict, shifted: np.ndarray,
+                   code_pos: np.ndarray, offset: int, n_file: int, create) -> Path:
+    """Rank 0 creates the file (``create``), the ranks write their rows in turn, rank 0
+    fsyncs and renames it; every rank returns the final path once it is in place."""
+    if turns.rank == 0:
+        with h5py.File(tmp, "w") as f:
+            create(f)
+    turns.barrier()
+    rows = slice(offset, offset + int(code_pos.shape[0]))
+    for r in range(turns.size):
+        if r == turns.rank and rows.stop > rows.start:
+            with h5py.File(tmp, "r+") as f:
+                gas = f["PartType0"]
+                for name, arr in arrays.items():
+                    gas[name][rows] = shifted if name == "Coordinates" else arr
+                gas["CodeCoordinates"][rows] = code_pos
+        turns.barrier()
+    if turns.rank == 0:
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+        _fsync_dir(final.parent)
+    turns.barrier()
+    return final
 
 def _reader_box(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, per: np.ndarray,
                 ndim: int) -> tuple[np.ndarray, np.ndarray]:

@@ -145,13 +145,14 @@ class DistributedStep:
         comm0 = self.t_comm
         self._sync()          # a rank that failed before its evaluation says so here
         d = self.inner.domain
-        state.ensure_fields(tuple(self.inner.fields) + ("cij",))
-        keep = state.copy()
-        while True:
+        state.ensure_fields(tuple(self.inner.fields))
+        carried = set(state.field_names) | set(self.inner.fields)
+        while True:        # (the evaluation works on the attached copy: state is untouched)
             t0 = time.perf_counter()
-            reach = (2.0 * SLACK * self.margin) * keep.h
-            full = self.halo.attach(keep, reach, d.boxsize, d.periodic, d.ndim)
+            reach = (2.0 * SLACK * self.margin) * state.h
+            full = self.halo.attach(state, reach, d.boxsize, d.periodic, d.ndim)
             self.t_comm += time.perf_counter() - t0
+            full.ensure_fields(("cij",))     # the ghosts read their owners' IAD coefficients
             self._h0 = full.h.copy()
             try:
                 report = self.inner.compute(full, predicted=predicted, partial=True)
@@ -168,7 +169,7 @@ class DistributedStep:
             break
         loc = full.active == 1
         for name in full.field_names:
-            if name in ("halo_slot", "active"):
+            if name in ("halo_slot", "active") or (name == "cij" and "cij" not in carried):
                 continue
             if not state.has(name):
                 state.ensure_fields((name,))
@@ -358,16 +359,13 @@ class DistributedRun(Run):
             monitor.append(full)
 
     def write(self, state: ParticleState, index: int, name=None):
-        full = gather_to_root(self.w, state)
-        if self.w.rank == 0:
-            path = super().write(full, index, name)
-        else:
-            path = name or snapshot_name(self.outdir, self.cfg.output.prefix, index)
-            self.snapshots.append(path)
-            if name is None:
-                self.written_step = state.step
-        self.w.barrier()        # the file is complete before any rank goes on
-        return path
+        """Every rank's particles into the one file, written in turn (``write_snapshot``'s
+        ``turns``): rank 0 the header and the datasets' shape, each rank its rows."""
+        self._turns = self.w
+        try:
+            return super().write(state, index, name)
+        finally:
+            self._turns = None
 
     def _finish(self, state: ParticleState, t_end: float):
         full = gather_to_root(self.w, state)

@@ -164,7 +164,8 @@ class Run:
                              "Method": self.cfg.sph.method_label, "Scene": self.cfg.run.scene,
                              "DtCriterion": self.criterion,
                              **(self.guard.meta() if self.guard is not None else {}),
-                             **(self.block.meta() if self.individual and self.block is not None else {})})
+                             **(self.block.meta() if self.individual and self.block is not None else {})},
+                       turns=getattr(self, "_turns", None))
         self.snapshots.append(Path(path))
         if name is None:
             self.written_step = state.step
