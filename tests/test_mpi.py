@@ -120,6 +120,28 @@ def test_sedov_same_particles_on_any_rank_count(one_rank: Path, ranks: int, tmp_
     assert len(serial) == len(split)          # the same steps, each row written once
 
 
+def test_block_steps_same_particles_on_two_ranks(tmp_path: Path) -> None:
+    """Block (individual) time steps across ranks: the limiter's gathered limits and woken
+    neighbours cross the ranks (the ghosts' limits, levels and flags refreshed; a ghost's
+    need sent home), the next tick is the minimum over the ranks: the 2-rank run takes the
+    same substeps and gives the same particles."""
+    nml = tmp_path / "sedov_blocks.nml"
+    nml.write_text(SEDOV.format(t_end=0.008, preset="continuity_ve").replace(
+        "individual = .false.", "individual = .true."))
+    r = _serial(str(nml), "--output", str(tmp_path / "one"))
+    assert r.returncode == 0, r.stderr
+    r = _mpirun(2, str(nml), "--output", str(tmp_path / "two"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "global steps" not in r.stdout
+    for snap in ("snapshot_0001.hdf5", "snapshot_0002.hdf5"):
+        drho, dpos = _same(tmp_path / "one" / snap, tmp_path / "two" / snap)
+        assert drho < 1e-8 and dpos < 1e-9, (snap, drho, dpos)
+    d1 = (tmp_path / "one" / "diagnostics.csv").read_text().splitlines()
+    d2 = (tmp_path / "two" / "diagnostics.csv").read_text().splitlines()
+    assert len(d1) == len(d2) > 12        # the same substeps
+    assert [r.split(",")[3] for r in d1] == [r.split(",")[3] for r in d2]   # block:<active>
+
+
 def test_restart_on_another_rank_count(one_rank: Path, tmp_path: Path) -> None:
     """A 2-rank run's snapshot restarted on 3 ranks reaches the uninterrupted run's end."""
     nml = one_rank / "sedov.nml"

@@ -230,6 +230,26 @@ class Halo:
             values[where[start:start + cnt]] = got[r]
             start += cnt
 
+    def reverse_max(self, state: ParticleState, values: np.ndarray) -> np.ndarray:
+        """The other way: each ghost's value sent back to its owner, which keeps the largest of
+        its own and every copy's; returns the rank's own particles' values by their slot (the
+        order of the state ``attach`` was given)."""
+        w = self.w
+        where = np.empty(state.n, dtype=np.int64)
+        where[state.halo_slot] = np.arange(state.n)
+        parts: list = [None] * w.size
+        start = self.nlocal
+        for r in self._order[1:]:
+            cnt = self.recv[r]
+            parts[r] = np.ascontiguousarray(values[where[start:start + cnt]])
+            start += cnt
+        got = w.alltoall(parts)
+        own = values[where[:self.nlocal]].copy()
+        for r, idx in enumerate(self.send):
+            if r != w.rank and idx.size:
+                np.maximum.at(own, idx, got[r])
+        return own
+
     @property
     def nghost(self) -> int:
         return int(sum(c for r, c in enumerate(self.recv) if r != self.w.rank))

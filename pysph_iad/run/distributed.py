@@ -81,14 +81,17 @@ class DistributedStep:
         #                            there less what it spent in the exchanges and waiting)
         self.t_comm = 0.0          # seconds in the exchanges (and waiting at them) since the start
         self.t_eval = 0.0          # seconds in the evaluations since the start
+        self.t_comm_eval = 0.0     # of t_comm, the seconds inside the evaluations
         self.evaluations = 0
         self.ghosts = 0            # ghosts attached, summed over the evaluations
         self.bytes = 0             # bytes this rank sent, summed over the evaluations
         self.work_imbalance: list[float] = []    # measured at each rebalance check
         self.rebalances = 0
         self._h0 = np.zeros(0)
-        self._fields: tuple[str, ...] = ()
+        self.full: ParticleState | None = None   # the last evaluation's own + ghost particles
+        self.own_rows = np.zeros(0, dtype=np.int64)  # the state's rows in it (state row i)
         step.halo_hook = self
+        self.ranks = self          # what the block steps ask of the other ranks (below)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.inner, name)
@@ -113,8 +116,11 @@ class DistributedStep:
         self.halo.refresh_array(state, values)
         self.t_comm += time.perf_counter() - t0
 
+    def _own(self, state: ParticleState) -> np.ndarray:
+        return state.halo_slot < self.halo.nlocal
+
     def geometry(self, state: ParticleState, hratio: float) -> float:
-        loc = state.active == 1
+        loc = state.active == 1        # (the rank's particles solved in this evaluation)
         grow = float(np.max(state.h[loc] / self._h0[state.halo_slot[loc]])) if loc.any() else 1.0
         got = self._sync((hratio, grow))
         if max(g for _, g in got) > self.margin:
@@ -127,7 +133,7 @@ class DistributedStep:
 
     def accelerations(self, state: ParticleState) -> None:
         hydro = self.inner.term("hydro")
-        ghost = state.active == 0
+        ghost = ~self._own(state)
         if hydro is not None and getattr(hydro, "switched", False):
             self.refresh(state, ("acc",))
             state.alpha_loc[ghost] = 0.0     # finish sets the own particles' (below: dt)
@@ -139,8 +145,6 @@ class DistributedStep:
     # --- the evaluation ---------------------------------------------------------------------
     def compute(self, state: ParticleState, predicted: bool = False, partial: bool = False,
                 refit: bool = False) -> ForceReport:
-        if partial:
-            raise PysphError("block time steps across MPI ranks are not implemented yet")
         t_start = time.perf_counter()
         comm0 = self.t_comm
         self._sync()          # a rank that failed before its evaluation says so here
@@ -153,6 +157,8 @@ class DistributedStep:
             full = self.halo.attach(state, reach, d.boxsize, d.periodic, d.ndim)
             self.t_comm += time.perf_counter() - t0
             full.ensure_fields(("cij",))     # the ghosts read their owners' IAD coefficients
+            if partial:         # block steps: the rank's active particles (block_drift's flags)
+                full.active[:state.n] = state.active
             self._h0 = full.h.copy()
             try:
                 report = self.inner.compute(full, predicted=predicted, partial=True)
@@ -167,9 +173,10 @@ class DistributedStep:
                 raise
             self._sync()
             break
-        loc = full.active == 1
+        loc = self._own(full)
+        self.full, self.own_rows = full, np.flatnonzero(loc)
         for name in full.field_names:
-            if name in ("halo_slot", "active") or (name == "cij" and "cij" not in carried):
+            if name == "halo_slot" or (name in ("cij", "active") and name not in carried):
                 continue
             if not state.has(name):
                 state.ensure_fields((name,))
@@ -178,6 +185,7 @@ class DistributedStep:
         out = self._report(state, report)
         wall = time.perf_counter() - t_start
         self.last_work = wall - (self.t_comm - comm0)
+        self.t_comm_eval += self.t_comm - comm0
         self.t_eval += wall
         self.evaluations += 1
         self.ghosts += self.halo.nghost
@@ -211,6 +219,36 @@ class DistributedStep:
                            eos_clamp_rho=int(counts[7]), eos_clamp_temp=int(counts[8]),
                            eos_clamp_ye=int(counts[9]))
 
+    # --- what the block steps ask of the other ranks (blocksteps: step.ranks) ----------------
+    def tick_min(self, tick: int) -> int:
+        """The next end of a step on any rank."""
+        return int(self.w.allreduce(int(tick), "min"))
+
+    def new_limits(self, state: ParticleState, act: np.ndarray, limiter, fn) -> None:
+        """The limiter, gathered (``fn``: blocksteps' own, run on the last evaluation's own and
+        ghost particles): every rank's new limits, levels and flags reach the ghosts first."""
+        full, rows = self.full, self.own_rows
+        names = [k for k in ("dt_limit", "active", "rho", "drhodt") if state.has(k)]
+        for k in names:
+            getattr(full, k)[rows] = getattr(state, k)
+        dt_part = self.inner.dt_part
+        self.refresh(full, names)
+        self.refresh_array(full, dt_part)
+        fn(full, self.inner, rows[act], limiter)
+        state.dt_limit[act] = full.dt_limit[rows[act]]
+
+    def wake_needs(self, state: ParticleState, act: np.ndarray, fn) -> np.ndarray:
+        """The limiter, scattered: the lowest level the active particles of every rank allow
+        each of this rank's particles (``fn``: blocksteps.scatter_levels on the own and ghost
+        particles; a ghost's need goes back to its owner, which keeps the largest)."""
+        full, rows = self.full, self.own_rows
+        full.level[rows] = state.level
+        self.refresh(full, ("level",))
+        need = fn(self.inner, full, rows[act])
+        self._sync()
+        by_slot = self.halo.reverse_max(full, need)
+        return by_slot[full.halo_slot[rows]]
+
     def energy_rate(self, state: ParticleState) -> float:
         return float(self.w.allreduce(float(self.inner.energy_rate(state))))
 
@@ -243,7 +281,10 @@ class DistributedStep:
         if imb <= REBALANCE_THRESHOLD:
             return state
         self.rebalances += 1
-        return rebalance(self.w, state, state.nneigh.astype(np.float64) + 1.0, self.inner.domain)
+        work = state.nneigh.astype(np.float64) + 1.0
+        if state.has("level"):      # block steps: a particle's pairs are summed 2^level times a block
+            work *= np.exp2(state.level.astype(np.float64))
+        return rebalance(self.w, state, work, self.inner.domain)
 
 
 class _Quiet:
@@ -264,10 +305,11 @@ class DistributedRun(Run):
                  check_memory: bool = True, allow_changes: bool = False) -> None:
         super().__init__(cfg, output_dir, quiet or w.rank != 0, check_memory, allow_changes)
         self.w = w
-        if self.individual:
+        if self.individual and self.step.halo:
             self.individual = False
-            self.fallback_note = (f"block time steps across MPI ranks are not implemented yet: "
-                                  f"the {w.size} ranks run on global steps")
+            self.fallback_note = (f"block time steps with the solved halo (&timestep halo; the "
+                                  f"softening correction's) across MPI ranks are not implemented "
+                                  f"yet: the {w.size} ranks run on global steps")
         self.step = DistributedStep(self.step, w)
 
     def execute(self, restart=None, max_steps=None):
@@ -282,12 +324,15 @@ class DistributedRun(Run):
         st = self.step
         ev = max(st.evaluations, 1)
         mine = {"rank": self.w.rank, "particles": result.state.n, "t_eval": st.t_eval,
-                "t_comm": st.t_comm, "ghosts_per_eval": st.ghosts / ev,
+                "t_comm": st.t_comm, "t_comm_eval": st.t_comm_eval,
+                "ghosts_per_eval": st.ghosts / ev,
                 "bytes_per_eval": st.bytes / ev, "evaluations": st.evaluations}
         ranks = self.w.allgather(mine)
-        work = np.array([r["t_eval"] - r["t_comm"] for r in ranks])
+        # the exchanges outside the evaluations (the block steps' limiter) count in both terms
+        work = np.array([r["t_eval"] - r["t_comm_eval"] for r in ranks])
+        span = [r["t_eval"] + r["t_comm"] - r["t_comm_eval"] for r in ranks]
         out = {"ranks": ranks, "nranks": self.w.size, "steps": result.steps, "wall": result.wall,
-               "comm_share_max": max(r["t_comm"] / r["t_eval"] for r in ranks if r["t_eval"] > 0),
+               "comm_share_max": max(r["t_comm"] / s for r, s in zip(ranks, span) if s > 0),
                "imbalance": float(work.max() / work.mean() - 1.0) if work.mean() > 0 else 0.0,
                "rebalances": st.rebalances, "halo_retries": st.retries,
                "imbalance_checks": st.work_imbalance}
@@ -295,7 +340,7 @@ class DistributedRun(Run):
             import json
             (self.outdir / "ranks.json").write_text(json.dumps(out, indent=1) + "\n")
             self.log(f"ranks: {self.w.size}; exchanges {100 * out['comm_share_max']:.1f}% of the "
-                     f"evaluations' wall (the largest rank's share); work imbalance "
+                     f"evaluations' and limiter's wall (the largest rank's share); work imbalance "
                      f"{100 * out['imbalance']:.1f}%; ghosts per rank "
                      f"{np.mean([r['ghosts_per_eval'] for r in ranks]):.0f}; "
                      f"{np.mean([r['bytes_per_eval'] for r in ranks]) / 1e6:.2f} MB sent per rank "
@@ -388,6 +433,9 @@ class DistributedRun(Run):
 
     def _total(self, n: int) -> int:
         return int(self.w.allreduce(int(n)))
+
+    def _min(self, value: float) -> float:
+        return float(self.w.allreduce(float(value), "min"))
 
     def _rebalance(self, state: ParticleState, steps: int) -> ParticleState:
         return self.step.rebalance(state, steps)

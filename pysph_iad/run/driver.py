@@ -373,6 +373,9 @@ class Run:
     def _total(self, n: int) -> int:
         return n
 
+    def _min(self, value: float) -> float:
+        return value
+
     def _rebalance(self, state: ParticleState, steps: int) -> ParticleState:
         return state
 
@@ -406,7 +409,7 @@ class Run:
             new, report, dt, nact = block_substep(state, self.step, block)
         except RuntimeFailure as exc:
             fail(str(exc))
-        bad = unphysical(new)
+        bad = self._agree(unphysical(new))
         if bad:
             fail(bad)
         self._eos_clamps(new, report, fail)
@@ -417,7 +420,10 @@ class Run:
         unstable = self.guard.check(new, self._power(new, block), dt, sums["e_tot"])
         if unstable:
             fail(unstable, UnstableRun)
-        dt_min = float(np.min(new.dt_limit[new.active != 0])) if nact else dt
+        dt_min = self._min(float(np.min(new.dt_limit[new.active != 0])) if nact else np.inf)
+        nact = self._total(nact)        # (every rank's: a run across ranks)
+        if nact == 0:
+            dt_min = dt
         if not (dt_min >= cfg.run.dt_floor):
             fail(f"the time step {dt_min:.3g} (set by the {report.dt_criterion} "
                  f"criterion) is below dt_floor = {cfg.run.dt_floor:.3g}")
@@ -441,7 +447,7 @@ class Run:
             done = (state.time - t_start) / max(t_end - t_start, 1e-300)
             eta = wall * (1 - done) / done if done > 0 else float("nan")
             self.log(f"step {state.step:6d}  t = {state.time:.5g} / {t_end:.4g}  dt = {dt:.3e} "
-                     f"(active {nact} of {state.n})  wall {duration(wall)}  ETA {duration(eta)}  "
+                     f"(active {nact} of {self._total(state.n)})  wall {duration(wall)}  ETA {duration(eta)}  "
                      f"nb {report.nneigh_mean:.1f}  IAD fall-backs {report.n_fallback}")
         return state, steps, snap_index, k_snap, next_snap
 

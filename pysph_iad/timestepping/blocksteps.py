@@ -278,6 +278,9 @@ def _new_limits(state: ParticleState, step: Step, act: np.ndarray, limiter: Limi
     limit where either particle of the pair changes its density by more than
     ``limiter.dlnrho`` over its limit (fortran list_gather_limit: one pass over the active
     particles' lists, none over the others)."""
+    if getattr(step, "ranks", None) is not None:    # across ranks: the neighbours' limits
+        step.ranks.new_limits(state, act, limiter, _new_limits)    # include the ghosts'
+        return
     s = step.search
     if state.has("drhodt"):
         drhodt, dln = state.drhodt, float(limiter.dlnrho)
@@ -299,6 +302,8 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     new = state          # in place: the driver keeps the block's start for a failure
     new.forces_valid = False
     T1 = int(new.tick1.min())
+    if getattr(step, "ranks", None) is not None:      # across ranks: the next end of any step
+        T1 = step.ranks.tick_min(T1)
     if T1 <= T:
         raise RuntimeFailure("block steps: a particle's step ends before the current tick")
     dt = float(block.time(T1) - block.time(T))
@@ -368,15 +373,25 @@ def block_substep(state: ParticleState, step: Step, block: Block) -> tuple[Parti
     return new, report, dt, int(act.size)
 
 
+def scatter_levels(step: Step, state: ParticleState, act: np.ndarray) -> np.ndarray:
+    """For every particle, the lowest level its active neighbours allow it (the largest of
+    theirs less two over the active particles' lists; -1 for none)."""
+    s = step.search
+    need = np.empty(state.n, dtype=np.int32)
+    _core.list_scatter_level(s.noff, s.nnb, s.nlist, (act + 1).astype(np.int32), state.level,
+                             _LIMIT_LEVELS, need)
+    return need
+
+
 def wake(state: ParticleState, step: Step, block: Block, act: np.ndarray) -> int:
     """The limiter, scattered: inactive neighbours of the active particles on a level more
     than two below theirs get the step of level (theirs - 2), ending at the first tick of
     that level after now; their opening kick and drift are corrected to it. Returns how
     many particles were woken."""
-    s = step.search
-    need = np.empty(state.n, dtype=np.int32)
-    _core.list_scatter_level(s.noff, s.nnb, s.nlist, (act + 1).astype(np.int32), state.level,
-                             _LIMIT_LEVELS, need)
+    if getattr(step, "ranks", None) is not None:    # across ranks: the ghosts' needs go home
+        need = step.ranks.wake_needs(state, act, scatter_levels)
+    else:
+        need = scatter_levels(step, state, act)
     T = block.tick
     need[act] = -1            # the active particles' own steps start now: not woken
     woken = np.flatnonzero(need > state.level)

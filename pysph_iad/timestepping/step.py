@@ -278,6 +278,10 @@ class Step:
         #: solve, ``coefficients`` after the IAD pass, ``accelerations`` before the terms'
         #: ``finish``); None in a run on one rank
         self.halo_hook = None
+        #: a run across ranks: what the block steps' limiter and tick need of the other ranks
+        #: (``new_limits``, ``wake_needs``, ``tick_min``: :mod:`pysph_iad.run.distributed`);
+        #: None on one rank
+        self.ranks = None
 
     @classmethod
     def from_config(cls, cfg, scene_terms: Sequence[Term] = ()) -> "Step":
