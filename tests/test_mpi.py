@@ -243,3 +243,73 @@ def test_more_ranks_than_particles_is_refused() -> None:
         n = 64
     with pytest.raises(PysphError, match="100 MPI ranks for 64 particles"):
         run._distribute(S())
+
+
+FAULT = """
+import sys
+from pysph_iad.parallel.comm import world
+from pysph_iad.timestepping.step import Step
+w = world()
+calls = {"n": 0}
+orig = Step._eos
+KIND = sys.argv[1]
+
+
+def faulty(self, state, t):
+    # rank 1 alone meets a failure in its 4th evaluation, mid-way through it (after the h
+    # solve's exchange, before the IAD pass's): the other rank is then inside a collective
+    calls["n"] += 1
+    if w.rank == 1 and calls["n"] == 4:
+        if KIND == "runtime":
+            from pysph_iad.core.errors import RuntimeFailure
+            raise RuntimeFailure("injected failure on one rank")
+        raise ValueError("injected bug on one rank")
+    return orig(self, state, t)
+
+
+import pysph_iad.run.distributed as dist
+sums = dist.conserved
+
+
+def faulty_sums(state, open_=None):
+    # outside any evaluation (the diagnostics' sums): rank 1 alone
+    calls["n"] += 1
+    if w.rank == 1 and calls["n"] == 9:
+        raise OSError("injected fault outside the evaluations")
+    return sums(state, open_)
+
+
+if KIND == "outside":
+    dist.conserved = faulty_sums
+else:
+    Step._eos = faulty
+from pysph_iad.cli.main import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("kind", ["runtime", "bug", "outside"])
+def test_a_failure_on_one_rank_stops_every_rank(tmp_path: Path, kind: str) -> None:
+    """A failure on one rank inside an evaluation (a RuntimeFailure: an h solve, an
+    unphysical state; or any other exception) is heard by every rank at the next collective
+    point: all write the last good state together and stop with that rank's message, once.
+    Anything outside the evaluations' protocol (a full disk) aborts the job with its rank's
+    message. Never a hang (the timeout)."""
+    nml = tmp_path / "sedov.nml"
+    nml.write_text(SEDOV.format(t_end=0.008, preset="continuity_ve"))
+    script = tmp_path / "fault.py"
+    script.write_text(FAULT)
+    exe = str(MPIRUN) if MPIRUN.exists() else "mpirun"
+    r = subprocess.run([exe, "-n", "2", "--oversubscribe", sys.executable, str(script), kind,
+                        str(nml), "--output", str(tmp_path / "out")], capture_output=True,
+                       text=True, env=_env(), timeout=180, cwd=ROOT)
+    assert r.returncode != 0
+    if kind in ("runtime", "bug"):
+        assert r.stderr.count("pysph_iad: error: run stopped") == 1, r.stderr
+        what = ("injected failure on one rank" if kind == "runtime"
+                else "ValueError: injected bug on one rank")
+        assert f"rank 1: {what}" in r.stderr, r.stderr
+        good, _ = read_snapshot(tmp_path / "out" / "snapshot_last_good.hdf5")
+        assert good.n == 4096 and good.step == 2          # every rank's particles, step 2
+    else:
+        assert "error on rank 1 of 2: OSError: injected fault outside the evaluations" in r.stderr

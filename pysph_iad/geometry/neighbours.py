@@ -119,6 +119,13 @@ class NeighbourSearch:
         self.nnb = np.zeros(n, dtype=np.int32)
         self.walk_counts = np.zeros(n, dtype=np.int32)  # last walk's counts: next capacities
 
+    def seed_counts(self, counts: np.ndarray) -> None:
+        """The list capacities the next walk starts from, per particle in the state's current
+        order (a state assembled afresh each evaluation, a rank's own particles and its
+        ghosts, brings its particles' last counts: else every walk would overflow once)."""
+        self._alloc(int(counts.shape[0]))
+        self.walk_counts[:] = counts
+
     # --- the tree -------------------------------------------------------------------------
     def build_tree(self, pos: np.ndarray) -> np.ndarray:
         """Tree over ``pos``; returns the tree order (0-based): the particles must then be

@@ -33,10 +33,14 @@ from pysph_iad.parallel.hilbert import MAX_BITS, hilbert_keys
 #: one bin's work; at 1e8 particles on 128 ranks about 1e-4 of a rank's)
 HIST_BITS = 20
 
-HALO_FIELDS: tuple[str, ...] = (declare(Field(
-    "halo_slot", np.int64, (), "scratch", None,
-    doc="runs across ranks: the particle's slot in the last ghost exchange (the rank's own "
-        "particles first, then the ghosts by source rank)")).name,)
+HALO_FIELDS: tuple[str, ...] = tuple(declare(f).name for f in (
+    Field("halo_slot", np.int64, (), "scratch", None,
+          doc="runs across ranks: the particle's slot in the last ghost exchange (the rank's own "
+              "particles first, then the ghosts by source rank)"),
+    Field("walk_count", np.int32, (), "scratch", None,
+          doc="runs across ranks: the particle's count in the last neighbour walk (the next "
+              "walk's list capacity)"),
+))
 
 
 def _concat(parts: Sequence[dict[str, np.ndarray]], like: ParticleState) -> ParticleState:

@@ -149,7 +149,7 @@ class DistributedStep:
         comm0 = self.t_comm
         self._sync()          # a rank that failed before its evaluation says so here
         d = self.inner.domain
-        state.ensure_fields(tuple(self.inner.fields))
+        state.ensure_fields(tuple(self.inner.fields) + ("walk_count",))
         carried = set(state.field_names) | set(self.inner.fields)
         while True:        # (the evaluation works on the attached copy: state is untouched)
             t0 = time.perf_counter()
@@ -160,19 +160,26 @@ class DistributedStep:
             if partial:         # block steps: the rank's active particles (block_drift's flags)
                 full.active[:state.n] = state.active
             self._h0 = full.h.copy()
+            self.inner.search.seed_counts(full.walk_count)
             try:
-                report = self.inner.compute(full, predicted=predicted, partial=True)
+                report = self.inner.compute(full, predicted=predicted, partial=True, sort=True)
             except _Regrow:
                 self.margin *= 1.5
                 self.retries += 1
                 continue
             except RankFailure:
                 raise
-            except Exception as exc:     # said at the next collective point every rank meets
-                self.w.sync(str(exc) or type(exc).__name__)
+            except RuntimeFailure as exc:     # said at the next collective point every rank meets
+                self.w.sync(str(exc))
+                raise
+            except Exception as exc:          # (a bug: its type said too)
+                self.w.sync(f"{type(exc).__name__}: {exc}")
                 raise
             self._sync()
             break
+        s = self.inner.search
+        if s.walk_counts.shape == (full.n,):
+            full.walk_count[:] = s.walk_counts      # (the tree's order: the state's)
         loc = self._own(full)
         self.full, self.own_rows = full, np.flatnonzero(loc)
         for name in full.field_names:

@@ -672,7 +672,7 @@ class Step:
 
     # --- the whole evaluation -----------------------------------------------------------
     def compute(self, state: ParticleState, predicted: bool = False,
-                partial: bool = False, refit: bool = False) -> ForceReport:
+                partial: bool = False, refit: bool = False, sort: bool = False) -> ForceReport:
         """Accelerations and du/dt for the state at its positions. The forces are evaluated
         with ``state.vel_pred`` and ``state.u_pred``: the integrator's predicted values when
         ``predicted``, else (a state at rest in time: set-up, restart, relaxation) copies of
@@ -683,7 +683,9 @@ class Step:
         and the lists' reach use every particle's current values). ``refit`` (partial
         evaluations inside a block): the tree of the last one is refitted to the current
         positions instead of built again, unless it has degraded (``NeighbourSearch.refit``,
-        ``TREE_GROW``), and the state keeps its order."""
+        ``TREE_GROW``), and the state keeps its order. ``sort`` (a partial evaluation that no
+        refit will follow: a rank's own particles among its ghosts): the tree built as a global
+        evaluation builds it, its boxes tight (a refit's are padded for the drift to come)."""
         new = tuple(f for f in self.eos.fields if not state.has(f))
         new_terms = tuple(f for f in self.fields if not state.has(f))
         state.ensure_fields(self.fields)
@@ -699,7 +701,11 @@ class Step:
         if partial:
             t0 = time.perf_counter()
             # the state in tree order before the active list
-            self.search.refit(state, 2.0 * SLACK * float(np.mean(state.h)), TREE_GROW, rebuild=not refit)
+            if sort:
+                self.search.sort(state)
+            else:
+                self.search.refit(state, 2.0 * SLACK * float(np.mean(state.h)), TREE_GROW,
+                                  rebuild=not refit)
             t["tree"] = time.perf_counter() - t0
             self.act = (np.flatnonzero(state.active) + 1).astype(np.int32)
             if self.continuity and predicted:     # (block steps' substeps are all predicted)
