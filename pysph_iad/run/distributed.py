@@ -149,7 +149,15 @@ class DistributedStep:
         comm0 = self.t_comm
         self._sync()          # a rank that failed before its evaluation says so here
         d = self.inner.domain
-        state.ensure_fields(tuple(self.inner.fields) + ("walk_count",))
+        # fields new to the state start as the step starts them (alpha at alpha_min, the EOS's
+        # own): here, on the rank's particles, before the ghosts carry them
+        inner = self.inner
+        new_eos = tuple(f for f in inner.eos.fields if not state.has(f))
+        new_terms = tuple(f for f in inner.fields if not state.has(f))
+        state.ensure_fields(tuple(inner.fields) + ("walk_count",))
+        inner.eos.initialise(state, new_eos)
+        for term in inner.terms:
+            term.initialise(state, new_terms)
         carried = set(state.field_names) | set(self.inner.fields)
         while True:        # (the evaluation works on the attached copy: state is untouched)
             t0 = time.perf_counter()
@@ -334,6 +342,10 @@ class DistributedRun(Run):
                 "t_comm": st.t_comm, "t_comm_eval": st.t_comm_eval,
                 "ghosts_per_eval": st.ghosts / ev,
                 "bytes_per_eval": st.bytes / ev, "evaluations": st.evaluations}
+        grav = st.inner.term("gravity")
+        if grav is not None:        # the last evaluation's locally essential tree
+            mine.update(let_cells=grav.n_cells, let_particles=grav.n_particles,
+                        let_bytes=grav.bytes_sent)
         ranks = self.w.allgather(mine)
         # the exchanges outside the evaluations (the block steps' limiter) count in both terms
         work = np.array([r["t_eval"] - r["t_comm_eval"] for r in ranks])
