@@ -77,7 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--weak", default="20,25,32", help="nside for 1, 2, 4 ranks (N/R ~ 8,000)")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--plot", type=Path, default=None, help="a PNG of the two series")
+    ap.add_argument("--from-json", type=Path, default=None, help="only draw --plot from this json")
     a = ap.parse_args(argv)
+    if a.from_json:
+        plot(json.loads(a.from_json.read_text()), a.plot)
+        return 0
     out: dict = {"strong": [], "weak": [], "machine": f"{os.cpu_count()} cores"}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -106,7 +111,45 @@ def main(argv: list[str] | None = None) -> int:
                   f"{extra}{note}", flush=True)
     if a.json:
         a.json.write_text(json.dumps(out, indent=1) + "\n")
+    if a.plot:
+        plot(out, a.plot)
     return 0
+
+
+def plot(out: dict, path: Path) -> None:
+    """Time per step of each pair (1 rank x 2 threads, 2 ranks x 1 thread) and the weak
+    series' time per step, with the exchanges' share."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    sizes = sorted({p["base"]["nside"] for p in out["strong"]})
+    for i, n in enumerate(sizes):
+        pairs = [p for p in out["strong"] if p["base"]["nside"] == n]
+        for j, p in enumerate(pairs):
+            x = i + 0.18 * (j - (len(pairs) - 1) / 2)
+            ax1.bar(x - 0.04, p["base"]["s_per_step"], 0.08, color="C0",
+                    label="1 rank x 2 threads" if i == j == 0 else None)
+            ax1.bar(x + 0.04, p["ranks2"]["s_per_step"], 0.08, color="C1",
+                    label="2 ranks x 1 thread" if i == j == 0 else None)
+            ax1.text(x + 0.04, p["ranks2"]["s_per_step"], f"{100 * p['ranks2']['comm_share']:.0f}%",
+                     ha="center", va="bottom", fontsize=7)
+    ax1.set_xticks(range(len(sizes)), [f"{n}^3" for n in sizes])
+    ax1.set_yscale("log")
+    ax1.set_ylabel("wall per global step (s)")
+    ax1.set_title("strong: the same lattice (label: exchanges' share)")
+    ax1.legend(fontsize=8)
+    w = out["weak"]
+    ax2.plot([r["ranks"] for r in w], [r["s_per_step"] for r in w], "o-")
+    for r in w:
+        ax2.annotate(f"{r['nside']}^3", (r["ranks"], r["s_per_step"]), fontsize=8,
+                     xytext=(4, 4), textcoords="offset points")
+    ax2.set_xlabel("ranks (1 thread each; 4 ranks share the 2 cores)")
+    ax2.set_ylabel("wall per global step (s)")
+    ax2.set_title("weak: ~8,000 particles per rank")
+    fig.suptitle("Sedov on global steps across MPI ranks (" + out.get("machine", "") + ")")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":

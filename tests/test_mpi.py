@@ -313,3 +313,19 @@ def test_a_failure_on_one_rank_stops_every_rank(tmp_path: Path, kind: str) -> No
         assert good.n == 4096 and good.step == 2          # every rank's particles, step 2
     else:
         assert "error on rank 1 of 2: OSError: injected fault outside the evaluations" in r.stderr
+
+
+def test_kelvin_helmholtz_2d_with_the_switch_on_two_ranks(tmp_path: Path) -> None:
+    """2D (keys on the square's curve), the Cullen & Dehnen switch (its alpha started at
+    alpha_min on every rank; the accelerations it reads refreshed on the ghosts): the 2-rank
+    layers are the 1-rank layers to round-off after 3 steps."""
+    nml = (ROOT / "inputs" / "kelvin_helmholtz.nml").read_text().replace("nside = 64", "nside = 32")
+    (tmp_path / "kh.nml").write_text(nml)
+    args = (str(tmp_path / "kh.nml"), "--max-steps", "3", "--set", "output.plots=.false.")
+    r = _serial(*args, "--output", str(tmp_path / "one"))
+    assert r.returncode == 0, r.stderr
+    r = _mpirun(2, *args, "--output", str(tmp_path / "two"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    snap = sorted(p.name for p in (tmp_path / "one").glob("snapshot_*.hdf5"))[-1]
+    drho, dpos = _same(tmp_path / "one" / snap, tmp_path / "two" / snap)
+    assert drho < 1e-8 and dpos < 1e-9, (drho, dpos)
