@@ -74,7 +74,7 @@ def _same(a_path: Path, b_path: Path, box: float = 1.0) -> tuple[float, float]:
     """(max relative density difference, max position difference / box) matched by id."""
     a, _ = read_snapshot(a_path)
     b, _ = read_snapshot(b_path)
-    assert a.n == b.n and a.time == b.time
+    assert a.n == b.n and abs(a.time - b.time) <= 1e-12 * max(1.0, abs(a.time))
     ia, ib = np.argsort(a.ids), np.argsort(b.ids)
     assert np.array_equal(a.ids[ia], b.ids[ib])
     drho = float(np.max(np.abs(a.rho[ia] - b.rho[ib]) / a.rho[ia]))
