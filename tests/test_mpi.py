@@ -92,9 +92,10 @@ def one_rank(tmp_path_factory) -> Path:
     return d
 
 
-@pytest.mark.parametrize("ranks", [2, 3])
+@pytest.mark.parametrize("ranks", [2, 3, 4])
 def test_sedov_same_particles_on_any_rank_count(one_rank: Path, ranks: int, tmp_path: Path) -> None:
-    """2 ranks, and 3 (which divide no lattice: the cut is along the curve, by work)."""
+    """2 and 4 ranks, and 3 (which divides no lattice: the cut is along the curve, by work);
+    4 share the 2 cores here."""
     r = _mpirun(ranks, str(one_rank / "sedov.nml"), "--output", str(tmp_path / "out"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"{ranks} MPI ranks: 4096 particles" in r.stdout
@@ -224,6 +225,25 @@ def test_mpirun_without_mpi4py_says_so(tmp_path: Path) -> None:
     assert r.returncode == 1
     assert "mpi4py cannot be imported" in r.stderr and "pip install .[mpi]" in r.stderr
     assert not (tmp_path / "o").exists()       # before any work
+
+
+def test_more_ranks_than_particles_is_refused_before_the_set_up(tmp_path: Path) -> None:
+    """The scene's particle count is known from the namelist: refused before any work (no
+    set-up, no output folder). (The scenes' smallest sizes are 64+ particles: the rank count
+    is a stand-in world of 100 ranks, not 100 processes.)"""
+    from pysph_iad.core.errors import PysphError
+    from pysph_iad.run.distributed import DistributedRun
+    from pysph_iad.scenes.loader import config_from_text
+
+    class Big:
+        rank, size = 0, 100
+    cfg = config_from_text(SEDOV.format(t_end=0.008, preset="continuity_ve").replace(
+        "nside = 16", "nside = 4"), "tiny.nml")
+    run = DistributedRun.__new__(DistributedRun)
+    run.cfg, run.w, run.outdir = cfg, Big(), tmp_path / "o"
+    with pytest.raises(PysphError, match="100 MPI ranks for 64 particles: each rank needs"):
+        run.execute()
+    assert not run.outdir.exists()
 
 
 def test_more_ranks_than_particles_is_refused() -> None:

@@ -328,6 +328,11 @@ class DistributedRun(Run):
         self.step = DistributedStep(self.step, w)
 
     def execute(self, restart=None, max_steps=None):
+        from pysph_iad.run.edges import particle_number
+        n = particle_number(self.cfg) if restart is None else None
+        if n is not None and n < self.w.size:     # before any work, where the scene says N
+            raise PysphError(f"{self.w.size} MPI ranks for {n} particles: each rank needs at "
+                             f"least one particle (run on at most {n} ranks)")
         result = super().execute(restart, max_steps)
         self.rank_report(result)
         return result
