@@ -166,14 +166,18 @@ class Halo:
     bytes_sent: int = 0
 
     def attach(self, state: ParticleState, reach: np.ndarray, boxsize: np.ndarray,
-               periodic: np.ndarray, ndim: int, names: Sequence[str] | None = None) -> ParticleState:
+               periodic: np.ndarray, ndim: int, names: Sequence[str] | None = None,
+               need: np.ndarray | None = None) -> ParticleState:
         """The rank's particles (first, in their order, ``active`` = 1) and the ghosts
-        (``active`` = 0) its pairs reach: a new state with every field of ``state``."""
+        (``active`` = 0) its pairs reach: a new state with every field of ``state``.
+        ``need`` (bool per particle): only these particles' pairs are summed (block steps:
+        the active ones), so only the ghosts within their reach are sent."""
         w = self.w
         n = state.n
         pos = state.pos
-        if n:
-            box = (pos.min(axis=0), pos.max(axis=0), float(reach.max()))
+        sel = slice(None) if need is None else need
+        if n and (need is None or need.any()):
+            box = (pos[sel].min(axis=0), pos[sel].max(axis=0), float(reach[sel].max()))
         else:
             box = (np.full(3, np.inf), np.full(3, -np.inf), 0.0)
         boxes = w.allgather(box)

@@ -87,6 +87,7 @@ class DistributedStep:
         self.bytes = 0             # bytes this rank sent, summed over the evaluations
         self.work_imbalance: list[float] = []    # measured at each rebalance check
         self.rebalances = 0
+        self.work_since = 0.0      # this rank's work since the last rebalance check
         self._h0 = np.zeros(0)
         self.full: ParticleState | None = None   # the last evaluation's own + ghost particles
         self.own_rows = np.zeros(0, dtype=np.int64)  # the state's rows in it (state row i)
@@ -162,7 +163,10 @@ class DistributedStep:
         while True:        # (the evaluation works on the attached copy: state is untouched)
             t0 = time.perf_counter()
             reach = (2.0 * SLACK * self.margin) * state.h
-            full = self.halo.attach(state, reach, d.boxsize, d.periodic, d.ndim)
+            # block steps: the ghosts the active particles' pairs reach (they alone are summed
+            # this substep, and the limiter reads their lists alone)
+            full = self.halo.attach(state, reach, d.boxsize, d.periodic, d.ndim,
+                                    need=(state.active != 0) if partial else None)
             self.t_comm += time.perf_counter() - t0
             full.ensure_fields(("cij",))     # the ghosts read their owners' IAD coefficients
             if partial:         # block steps: the rank's active particles (block_drift's flags)
@@ -200,6 +204,7 @@ class DistributedStep:
         out = self._report(state, report)
         wall = time.perf_counter() - t_start
         self.last_work = wall - (self.t_comm - comm0)
+        self.work_since += self.last_work
         self.t_comm_eval += self.t_comm - comm0
         self.t_eval += wall
         self.evaluations += 1
@@ -291,7 +296,8 @@ class DistributedStep:
         imbalanced past REBALANCE_THRESHOLD (particles migrate with every field)."""
         if steps % REBALANCE_EVERY:
             return state
-        imb = work_imbalance(self.w, self.last_work)
+        imb = work_imbalance(self.w, self.work_since)     # over the steps since the last check
+        self.work_since = 0.0
         self.work_imbalance.append(imb)
         if imb <= REBALANCE_THRESHOLD:
             return state
