@@ -331,6 +331,11 @@ class DistributedRun(Run):
             self.fallback_note = (f"block time steps with the solved halo (&timestep halo; the "
                                   f"softening correction's) across MPI ranks are not implemented "
                                   f"yet: the {w.size} ranks run on global steps")
+        grav = self.step.term("gravity")
+        if grav is not None and getattr(grav, "shared_tree", False):
+            note = ("&gravity tree = 'shared' is not used across MPI ranks: the gravity walks its "
+                    "own octree over each rank's particles and those the other ranks send")
+            self.fallback_note = f"{self.fallback_note}; {note}" if self.fallback_note else note
         self.step = DistributedStep(self.step, w)
 
     def execute(self, restart=None, max_steps=None):

@@ -273,7 +273,8 @@ class Step:
         #: 1-based int32; None outside partial evaluations)
         self.geo_act: np.ndarray | None = None
         #: a run across ranks (``pysph_iad.run.distributed``): the state holds the rank's own
-        #: particles (``state.active``) and ghost copies of the other ranks' that they reach,
+        #: particles (evaluated: ``state.active``, a partial evaluation) and ghost copies of
+        #: the other ranks' that their pairs reach,
         #: and this object refreshes the ghosts between the phases (``geometry`` after the h
         #: solve, ``coefficients`` after the IAD pass, ``accelerations`` before the terms'
         #: ``finish``); None in a run on one rank
