@@ -760,13 +760,16 @@ class Step:
 
     def bound_hits(self, state: ParticleState) -> dict[str, int]:
         """How many particles sit at each bound: h at h_max (the solve stops within h_tol of
-        it), Omega at omega_min, fewer (symmetric) neighbours than the IAD tensor needs."""
+        it), Omega at omega_min, fewer (symmetric) neighbours than the IAD tensor needs (of the
+        particles this evaluation listed: a partial evaluation's others have no list, not too
+        few neighbours)."""
         cap = self.search.h_cap
         hits = int(np.count_nonzero(state.h >= cap * (1.0 - 2.0 * self.search.h_tol))) \
             if np.isfinite(cap) else 0
         few = 0
         if self.gradient.scheme in ("iad0", "hybrid") and self.search.nnb.shape == (state.n,):
-            few = int(np.count_nonzero(self.search.nnb + 1 < self.iad_min_neigh))
+            nnb = self.search.nnb if self.act is None else self.search.nnb[self.act - 1]
+            few = int(np.count_nonzero(nnb + 1 < self.iad_min_neigh))
         return {"h_max_hits": hits, "omega_min_hits": int(np.count_nonzero(state.omega <= self.omega_min)),
                 "iad_min_neigh_hits": few, "nb_floor_hits": self.search.nfloor,
                 "nb_ceiling_hits": self.search.nceil}
