@@ -84,11 +84,10 @@ def decompose(w: Serial, keys: np.ndarray, work: np.ndarray, ndim: int) -> Decom
     bins = (keys >> shift).astype(np.int64)
     hist = np.bincount(bins, weights=np.asarray(work, dtype=np.float64), minlength=1 << HIST_BITS)
     hist = w.allreduce(hist, "sum")
-    count = w.allreduce(np.bincount(bins, minlength=1 << HIST_BITS).astype(np.int64), "sum")
-    full = np.flatnonzero(count)
+    full = np.flatnonzero(hist)      # (every particle's work is > 0: the cells that hold one)
     if full.size < w.size:
-        raise ValueError(f"{w.size} ranks for {int(count.sum())} particles in {full.size} cells of "
-                         f"the curve: each rank needs at least one")
+        raise ValueError(f"{w.size} ranks for {int(w.allreduce(keys.size))} particles in "
+                         f"{full.size} cells of the curve: each rank needs at least one")
     cut = cut_by_work(full.astype(np.uint64), hist[full], w.size)
     split = cut.splitters.copy()
     split[1:-1] = split[1:-1] << shift
@@ -106,15 +105,13 @@ def migrate(w: Serial, state: ParticleState, dest: np.ndarray) -> ParticleState:
     return _concat(w.alltoall(parts), state)
 
 
-def scatter_from_root(w: Serial, state: ParticleState | None, domain: Domain) -> ParticleState:
-    """Rank 0's whole state dealt out by the decomposition (a set-up, a restart): one unit
-    of work per particle until the first evaluation has measured it."""
+def scatter_from_root(w: Serial, state: ParticleState, domain: Domain) -> ParticleState:
+    """Rank 0's whole state (the others hold an empty one with the same fields) dealt out by
+    the decomposition (a set-up, a restart): one unit of work per particle until the first
+    evaluation has measured it."""
     if w.size == 1:
         return state
-    empty = state.subset(np.zeros(0, dtype=np.int64)) if w.rank == 0 else None
-    like = w.bcast(empty)
-    mine = state if w.rank == 0 else like
-    return rebalance(w, mine, np.ones(mine.n), domain)
+    return rebalance(w, state, np.ones(state.n), domain)
 
 
 def rebalance(w: Serial, state: ParticleState, work: np.ndarray, domain: Domain) -> ParticleState:
@@ -126,9 +123,9 @@ def rebalance(w: Serial, state: ParticleState, work: np.ndarray, domain: Domain)
 
 
 def work_imbalance(w: Serial, work: float) -> float:
-    """max_r W_r / mean_r W_r - 1 of each rank's measured work (the same on every rank)."""
+    """:func:`imbalance` of each rank's measured work (the same on every rank)."""
     per = np.asarray(w.allgather(float(work)))
-    return float(per.max() / per.mean() - 1.0) if per.mean() > 0 else 0.0
+    return imbalance(per, np.arange(w.size), w.size) if per.sum() > 0 else 0.0
 
 
 def gather_to_root(w: Serial, state: ParticleState) -> ParticleState | None:
@@ -140,16 +137,18 @@ def gather_to_root(w: Serial, state: ParticleState) -> ParticleState | None:
 
 
 def _box_distance(pos: np.ndarray, lo: np.ndarray, hi: np.ndarray, boxsize: np.ndarray,
-                  periodic: np.ndarray, ndim: int) -> np.ndarray:
-    """Distance of each point to the box [lo, hi] (0 inside), nearest periodic image."""
+                  periodic: np.ndarray, ndim: int, top: np.ndarray | None = None) -> np.ndarray:
+    """Distance of each point to the box [lo, hi] (0 inside), nearest periodic image; with
+    ``top``, of each box [pos, top] to it (the gap between two boxes)."""
+    top = pos if top is None else top
     d2 = np.zeros(pos.shape[0])
     for k in range(ndim):
-        x = pos[:, k]
-        dk = np.maximum(np.maximum(lo[k] - x, x - hi[k]), 0.0)
+        x, y = pos[:, k], top[:, k]
+        dk = np.maximum(np.maximum(lo[k] - y, x - hi[k]), 0.0)
         if periodic[k]:
             L = boxsize[k]
             for s in (-L, L):
-                dk = np.minimum(dk, np.maximum(np.maximum(lo[k] - (x + s), (x + s) - hi[k]), 0.0))
+                dk = np.minimum(dk, np.maximum(np.maximum(lo[k] - (y + s), (x + s) - hi[k]), 0.0))
         d2 += dk * dk
     return np.sqrt(d2)
 
@@ -166,8 +165,7 @@ class Halo:
     bytes_sent: int = 0
 
     def attach(self, state: ParticleState, reach: np.ndarray, boxsize: np.ndarray,
-               periodic: np.ndarray, ndim: int, names: Sequence[str] | None = None,
-               need: np.ndarray | None = None) -> ParticleState:
+               periodic: np.ndarray, ndim: int, need: np.ndarray | None = None) -> ParticleState:
         """The rank's particles (first, in their order, ``active`` = 1) and the ghosts
         (``active`` = 0) its pairs reach: a new state with every field of ``state``.
         ``need`` (bool per particle): only these particles' pairs are summed (block steps:
@@ -183,22 +181,24 @@ class Halo:
         boxes = w.allgather(box)
         self.nlocal = n
         self.send = []
+        if n:        # this rank's whole box and reach: the ranks it cannot reach are skipped
+            mine = (pos.min(axis=0)[None], pos.max(axis=0)[None], float(reach.max()))
         for r, (lo, hi, rr) in enumerate(boxes):
-            if r == w.rank or not np.all(np.isfinite(lo)):
+            if (r == w.rank or not n or not np.all(np.isfinite(lo))
+                    or _box_distance(mine[0], lo, hi, boxsize, periodic, ndim, mine[1])[0]
+                    >= max(mine[2], rr)):
                 self.send.append(np.zeros(0, dtype=np.int64))
                 continue
             dist = _box_distance(pos, lo, hi, boxsize, periodic, ndim)
             self.send.append(np.flatnonzero(dist < np.maximum(reach, rr)))
         keep = [k for k in state.field_names if k not in ("active", "halo_slot")]
-        if names is not None:
-            keep = [k for k in keep if k in names]
         parts = [_rows(state, idx, keep) for idx in self.send]
         self.bytes_sent = int(sum(a.nbytes for p in parts for a in p.values()))
         got = w.alltoall(parts)
         self.recv = [int(p["pos"].shape[0]) for p in got]
         got[w.rank] = _rows(state, slice(None), keep)
         order = [w.rank] + [r for r in range(w.size) if r != w.rank]
-        full = _concat([got[r] for r in order], state.subset(np.zeros(0, dtype=np.int64)))
+        full = _concat([got[r] for r in order], state)
         # ghosts in source-rank order after the locals: remember where each rank's start
         self._order = order
         full.ensure_fields(("active", "halo_slot"))
@@ -207,44 +207,43 @@ class Halo:
         full.halo_slot[:] = np.arange(full.n)
         return full
 
-    def refresh(self, state: ParticleState, names: Sequence[str]) -> None:
-        """The named fields of the ghosts again, from their owners' current values."""
-        w = self.w
+    @staticmethod
+    def _where(state: ParticleState) -> np.ndarray:
+        """Row of each slot of the last attach in the state's current order."""
         where = np.empty(state.n, dtype=np.int64)
         where[state.halo_slot] = np.arange(state.n)
+        return where
+
+    def refresh(self, state: ParticleState, names: Sequence[str]) -> None:
+        """The named fields of the ghosts again, from their owners' current values."""
         arrays = state.arrays()
-        parts = [{k: np.ascontiguousarray(arrays[k][where[idx]]) for k in names} for idx in self.send]
-        self.bytes_sent += int(sum(a.nbytes for p in parts for a in p.values()))
-        got = w.alltoall(parts)
-        start = self.nlocal
-        for r in self._order[1:]:
-            cnt = self.recv[r]
-            rows = where[start:start + cnt]
-            for k in names:
-                arrays[k][rows] = got[r][k]
-            start += cnt
+        self.refresh_arrays(state, [arrays[k] for k in names])
 
     def refresh_array(self, state: ParticleState, values: np.ndarray) -> None:
         """``refresh`` for a per-particle array in the state's current row order."""
+        self.refresh_arrays(state, [values])
+
+    def refresh_arrays(self, state: ParticleState, values: Sequence[np.ndarray]) -> None:
+        """The ghost rows of each per-particle array (in the state's row order, in place) set
+        from their owners' rows: one exchange for all of them."""
         w = self.w
-        where = np.empty(state.n, dtype=np.int64)
-        where[state.halo_slot] = np.arange(state.n)
-        parts = [np.ascontiguousarray(values[where[idx]]) for idx in self.send]
-        self.bytes_sent += int(sum(p.nbytes for p in parts))
+        where = self._where(state)
+        parts = [[np.ascontiguousarray(v[where[idx]]) for v in values] for idx in self.send]
+        self.bytes_sent += int(sum(a.nbytes for p in parts for a in p))
         got = w.alltoall(parts)
         start = self.nlocal
         for r in self._order[1:]:
-            cnt = self.recv[r]
-            values[where[start:start + cnt]] = got[r]
-            start += cnt
+            rows = where[start:start + self.recv[r]]
+            for v, g in zip(values, got[r]):
+                v[rows] = g
+            start += self.recv[r]
 
     def reverse_max(self, state: ParticleState, values: np.ndarray) -> np.ndarray:
         """The other way: each ghost's value sent back to its owner, which keeps the largest of
         its own and every copy's; returns the rank's own particles' values by their slot (the
         order of the state ``attach`` was given)."""
         w = self.w
-        where = np.empty(state.n, dtype=np.int64)
-        where[state.halo_slot] = np.arange(state.n)
+        where = self._where(state)
         parts: list = [None] * w.size
         start = self.nlocal
         for r in self._order[1:]:
