@@ -18,7 +18,7 @@ import numpy as np
 from pysph_iad.core.state import ParticleState
 from pysph_iad.parallel.let import LocalCells, export, far_field
 from pysph_iad.physics.terms.base import Geometry
-from pysph_iad.physics.terms.gravity import SelfGravity, _mask
+from pysph_iad.physics.terms.gravity import SelfGravity
 
 
 @dataclass
@@ -32,14 +32,20 @@ class DistributedGravity(SelfGravity):
     def from_term(cls, term: SelfGravity, w: Any) -> "DistributedGravity":
         return cls(term.gravity, term.correction, False, term.fields, w=w)
 
-    def _let(self, state: ParticleState, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """acc and phi of the rank's own particles ``a`` (rows) from every rank's mass."""
+    def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
+        """Always the partial evaluation's path (the rank's own particles among its ghosts),
+        its tree part the locally essential tree's (:meth:`_tree`)."""
+        self._apply_active(state, geo)
+
+    def _tree(self, state: ParticleState, geo: Geometry, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """acc and phi of the rank's own particles (mask /= 0) from every rank's mass: the
+        octree over them and the particles the others sent, plus the sent cells' far field."""
         w, g = self.w, self.gravity
+        a = np.flatnonzero(mask)
         pos, mass, h = state.pos[a], state.mass[a], state.h[a]
-        nd = 3
-        box = ((pos.min(axis=0), pos.max(axis=0), float(h.max())) if a.size else None)
+        box = (pos.min(axis=0), pos.max(axis=0), float(h.max())) if a.size else None
         boxes = w.sync("", box)
-        cells = LocalCells(pos, mass, h, nd)
+        cells = LocalCells(pos, mass, h, 3)
         parts = []
         for r, b in enumerate(boxes):
             if r == w.rank or b is None:
@@ -53,26 +59,15 @@ class DistributedGravity(SelfGravity):
         src_pos = np.concatenate([pos] + [p["pos"] for p in got])
         src_m = np.concatenate([mass] + [p["m"] for p in got])
         src_h = np.concatenate([h] + [p["h"] for p in got])
-        mask = np.zeros(src_pos.shape[0], dtype=np.int32)
-        mask[:a.size] = 1
-        res = g.tree(src_pos, src_m, src_h, mask=mask)
+        targets = np.zeros(src_pos.shape[0], dtype=np.int32)
+        targets[:a.size] = 1
+        res = g.tree(src_pos, src_m, src_h, mask=targets)
         com = np.concatenate([np.zeros((0, 3))] + [p["com"] for p in got])
         cm = np.concatenate([np.zeros(0)] + [p["mass"] for p in got])
         quad = np.concatenate([np.zeros((0, 6))] + [p["quad"] for p in got])
         self.n_cells, self.n_particles = int(cm.size), int(src_pos.shape[0] - a.size)
         facc, fphi = far_field(pos, com, cm, quad, g.G, g.quadrupole)
-        return res.acc[:a.size] + facc, res.phi[:a.size] + fphi
-
-    def apply(self, state: ParticleState, geo: Geometry, t: dict[str, float]) -> None:
-        n = state.n
-        act = geo.active(n)
-        a = act - 1
-        mask = _mask(n, act)
-        acc, phi = self._let(state, a)
-        state.acc[a] += acc
-        if self.correction and geo.continuity:
-            state.acc[a] += self._continuity_correction(state, geo)[a]
-        elif self.correction:
-            zmask = mask if geo.geo_act is None else _mask(n, geo.geo_act)
-            state.acc[a] += self._correction(state, geo, zmask, mask)[a]
-        state.phi[a] = phi
+        acc, phi = np.zeros((state.n, 3)), np.zeros(state.n)
+        acc[a] = res.acc[:a.size] + facc
+        phi[a] = res.phi[:a.size] + fphi
+        return acc, phi

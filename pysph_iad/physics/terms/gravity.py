@@ -114,15 +114,21 @@ class SelfGravity(Term):
         n = state.n
         a = geo.act - 1
         mask = _mask(n, geo.act)
-        if self.shared_tree:   # the step's k-d tree, refitted to the current positions
-            g = self.gravity.kdtree(state.pos, state.mass, state.h, geo.search, mask=mask)
-        else:
-            g = self.gravity.tree(state.pos, state.mass, state.h, mask=mask)
+        acc, phi = self._tree(state, geo, mask)
         # the sums in the full evaluation's order (hydro + tree, then + correction): bit for bit
-        state.acc[a] += g.acc[a]
+        state.acc[a] += acc[a]
         if self.correction and geo.continuity:
             state.acc[a] += self._continuity_correction(state, geo)[a]
         elif self.correction:
             zmask = mask if geo.geo_act is None else _mask(n, geo.geo_act)
             state.acc[a] += self._correction(state, geo, zmask, mask)[a]
-        state.phi[a] = g.phi[a]
+        state.phi[a] = phi[a]
+
+    def _tree(self, state: ParticleState, geo: Geometry, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tree's acc (N, 3) and phi (N,) at the targets (mask /= 0; every particle a
+        source): a run across ranks overrides it with the locally essential tree."""
+        if self.shared_tree:   # the step's k-d tree, refitted to the current positions
+            g = self.gravity.kdtree(state.pos, state.mass, state.h, geo.search, mask=mask)
+        else:
+            g = self.gravity.tree(state.pos, state.mass, state.h, mask=mask)
+        return g.acc, g.phi
