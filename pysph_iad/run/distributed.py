@@ -19,18 +19,19 @@ What changes, and where (nothing below this layer knows of ranks but
   past ``REBALANCE_THRESHOLD`` (checked every ``REBALANCE_EVERY`` steps), and particles migrate
   with every field.
 * **outputs**: the conserved sums, the external power and the bounds' counts are reduced;
-  snapshots are gathered on rank 0 and written there by the one writer (the file is the
-  one-rank file: the readers and a restart on any rank count open it as before); the scene's
-  monitor and report read the gathered state; rank 0 prints and writes the csv files.
+  snapshots are written in turn into the one file (``write_snapshot``'s ``turns``: the
+  one-rank file, which the readers and a restart on any rank count open as before); the
+  scene's monitor and report read the state gathered on rank 0; rank 0 prints and writes the
+  csv files.
 * **failures**: a failure on any rank stops every rank with its message
   (:meth:`pysph_iad.parallel.comm.MPIWorld.sync`), after the last good state is written.
-
 * **self-gravity**: the tree part through the locally essential tree
   (:mod:`pysph_iad.parallel.gravity`), the softening correction with its zeta refreshed on the
   ghosts.
-
-Block time steps across ranks are not implemented yet: such a run goes on global steps, and
-says so.
+* **block time steps**: the substep's evaluation takes the ghosts the active particles'
+  pairs reach; the next tick and the limiter's gathered and scattered parts cross the ranks
+  (``Step.ranks``: :meth:`DistributedStep.tick_min`, ``new_limits``, ``wake_needs``). With the
+  solved halo (the softening correction's) they fall back to global steps, said.
 """
 from __future__ import annotations
 
@@ -44,7 +45,6 @@ from pysph_iad.core.errors import PysphError, RuntimeFailure
 from pysph_iad.core.state import ParticleState
 from pysph_iad.geometry.neighbours import SLACK
 from pysph_iad.io.diagnostics import conserved
-from pysph_iad.io.snapshot import snapshot_name
 from pysph_iad.parallel.comm import RankFailure, Serial
 from pysph_iad.parallel.decompose import REBALANCE_THRESHOLD
 from pysph_iad.parallel.gravity import DistributedGravity
@@ -129,6 +129,10 @@ class DistributedStep:
         self.refresh(state, _GEOMETRY)
         return max(r for r, _ in got)
 
+    def any_rank(self, flag: bool) -> bool:
+        """Whether ``flag`` holds on any rank (a decision every rank must take alike)."""
+        return any(self._sync(bool(flag)))
+
     def coefficients(self, state: ParticleState) -> None:
         self.refresh(state, ("cij",))
 
@@ -159,7 +163,7 @@ class DistributedStep:
         inner.eos.initialise(state, new_eos)
         for term in inner.terms:
             term.initialise(state, new_terms)
-        carried = set(state.field_names) | set(self.inner.fields)
+        carried = set(state.field_names)
         while True:        # (the evaluation works on the attached copy: state is untouched)
             t0 = time.perf_counter()
             reach = (2.0 * SLACK * self.margin) * state.h
@@ -216,14 +220,11 @@ class DistributedStep:
     def _report(self, state: ParticleState, r: ForceReport) -> ForceReport:
         """The evaluation's report over every rank: dt the smallest (with its criterion),
         the counts summed, the neighbour counts of every rank's own particles."""
-        s = self.inner.search
         nn = state.nneigh
-        cap = s.h_cap
-        hmax_hits = int(np.count_nonzero(state.h >= cap * (1.0 - 2.0 * s.h_tol))) if np.isfinite(cap) else 0
+        hits = self.inner.bound_hits(state)     # h and Omega at their bounds: the own particles
         mine = (r.dt, r.dt_criterion, int(nn.min()) if state.n else 1 << 30,
                 int(nn.max()) if state.n else 0, float(nn.sum()), state.n,
-                np.array([r.n_fallback, s.pairs, hmax_hits,
-                          int(np.count_nonzero(state.omega <= self.inner.omega_min)),
+                np.array([r.n_fallback, r.pairs, hits["h_max_hits"], hits["omega_min_hits"],
                           r.iad_min_neigh_hits, r.nb_floor_hits, r.nb_ceiling_hits,
                           r.eos_clamp_rho, r.eos_clamp_temp, r.eos_clamp_ye], dtype=np.int64))
         got = self._sync(mine)
@@ -271,9 +272,6 @@ class DistributedStep:
 
     def energy_rate(self, state: ParticleState) -> float:
         return float(self.w.allreduce(float(self.inner.energy_rate(state))))
-
-    def advance(self, state: ParticleState, dt: float) -> None:
-        self.inner.advance(state, dt)
 
     # --- the run's collective helpers ------------------------------------------------------
     def sums(self, state: ParticleState, open_=None) -> dict[str, float]:
@@ -338,12 +336,15 @@ class DistributedRun(Run):
             self.fallback_note = f"{self.fallback_note}; {note}" if self.fallback_note else note
         self.step = DistributedStep(self.step, w)
 
-    def execute(self, restart=None, max_steps=None):
-        from pysph_iad.run.edges import particle_number
-        n = particle_number(self.cfg) if restart is None else None
-        if n is not None and n < self.w.size:     # before any work, where the scene says N
+    def _enough(self, n: int | None) -> None:
+        if n is not None and n < self.w.size:
             raise PysphError(f"{self.w.size} MPI ranks for {n} particles: each rank needs at "
                              f"least one particle (run on at most {n} ranks)")
+
+    def execute(self, restart=None, max_steps=None):
+        from pysph_iad.run.edges import particle_number
+        if restart is None:       # before any work, where the namelist says N
+            self._enough(particle_number(self.cfg))
         result = super().execute(restart, max_steps)
         self.rank_report(result)
         return result
@@ -416,9 +417,7 @@ class DistributedRun(Run):
     def _distribute(self, state: ParticleState) -> ParticleState:
         w = self.w
         n = w.bcast(state.n)
-        if n < w.size:
-            raise PysphError(f"{w.size} MPI ranks for {n} particles: each rank needs at least one "
-                             f"particle (run on at most {n} ranks)")
+        self._enough(n)        # (a restart's, or a scene that counts only at its set-up)
         local = scatter_from_root(w, state, self.step.inner.domain)
         counts = w.allgather(local.n)
         self.log(f"{w.size} MPI ranks: {n} particles cut along the Peano-Hilbert curve, "

@@ -571,8 +571,11 @@ class Step:
         V = m/rho_std to take the estimator from."""
         new = ~(state.volume > 0.0)
         if self.act is not None:        # a partial evaluation sets its own particles' only
-            new[np.setdiff1d(np.arange(state.n), self.act - 1)] = False
-        if not new.any():
+            own = np.zeros(state.n, dtype=bool)
+            own[self.act - 1] = True
+            new &= own
+        # across ranks the solve and the refresh below are collective: decided alike
+        if not (new.any() if self.halo_hook is None else self.halo_hook.any_rank(new.any())):
             return
         t0 = time.perf_counter()
         nfail = self.search.density(state, use_lists=False, act=self.act)
