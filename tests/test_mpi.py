@@ -158,40 +158,11 @@ def test_restart_on_another_rank_count(one_rank: Path, tmp_path: Path) -> None:
     assert drho < 1e-8 and dpos < 1e-9, (drho, dpos)
 
 
-POLYTROPE = """&run
-  scene = 'polytrope'
-  t_end = 0.5
-/
-&domain
-  ndim = 3
-  box_lo = -4.0e9, -4.0e9, -4.0e9
-  box_hi = 4.0e9, 4.0e9, 4.0e9
-  periodic = .false., .false., .false.
-/
-&sph
-  nb = 100.0
-/
-&eos
-  kind = 'ideal'
-  gamma = 1.6666666666666667
-/
-&gravity
-  enabled = .true.
-  theta = 0.5
-/
-&output
-  dt_snap = 0.25
-  plots = .false.
-/
-&polytrope
-  index = 1.5
-  mass = 0.6
-  radius = 8.0e8
-  particles = 1200
-  placement = 'random'
-  relax = 'none'
-/
-"""
+#: the shipped n = 3/2 star, small and unrelaxed, to t = 0.5 s
+POLYTROPE = ((ROOT / "inputs" / "polytrope_n1.5.nml").read_text()
+             .replace("t_end = 100.0", "t_end = 0.5").replace("dt_snap = 10.0", "dt_snap = 0.25")
+             .replace("particles = 5000", "particles = 1200")
+             .replace("relax = 'tangential_free'", "relax = 'none'"))
 
 
 def test_polytrope_same_particles_on_two_ranks(tmp_path: Path) -> None:
@@ -201,9 +172,11 @@ def test_polytrope_same_particles_on_two_ranks(tmp_path: Path) -> None:
     exported far field against direct summation where most of the mass goes as cells.)"""
     nml = tmp_path / "poly.nml"
     nml.write_text(POLYTROPE)
-    r = _serial(str(nml), "--output", str(tmp_path / "one"))
+    assert "t_end = 0.5" in POLYTROPE and "particles = 1200" in POLYTROPE and "'none'" in POLYTROPE
+    plots = ("--set", "output.plots=.false.")
+    r = _serial(str(nml), "--output", str(tmp_path / "one"), *plots)
     assert r.returncode == 0, r.stderr
-    r = _mpirun(2, str(nml), "--output", str(tmp_path / "two"))
+    r = _mpirun(2, str(nml), "--output", str(tmp_path / "two"), *plots)
     assert r.returncode == 0, r.stdout + r.stderr
     for snap in ("snapshot_0001.hdf5", "snapshot_0002.hdf5"):
         drho, dpos = _same(tmp_path / "one" / snap, tmp_path / "two" / snap, box=8.0e9)
